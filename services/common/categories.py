@@ -1,0 +1,43 @@
+"""The paper's 15 goal categories and their AI2-THOR objectType spellings.
+
+AI2-THOR has no banana; the embedded simulator keeps the paper's category under the name
+"Banana" so that every category can be placed. The other fourteen use iTHOR's objectType.
+"""
+
+from __future__ import annotations
+
+from typing import Final
+
+# paper category -> objectType
+CATEGORY_TO_TYPE: Final[dict[str, str]] = {
+    "apple": "Apple",
+    "banana": "Banana",
+    "bread": "Bread",
+    "cup": "Cup",
+    "laptop": "Laptop",
+    "book": "Book",
+    "remote": "RemoteControl",
+    "pillow": "Pillow",
+    "bottle": "Bottle",
+    "bowl": "Bowl",
+    "cellphone": "CellPhone",
+    "fork": "Fork",
+    "knife": "Knife",
+    "spoon": "Spoon",
+    "teddy bear": "TeddyBear",
+}
+TYPE_TO_CATEGORY: Final[dict[str, str]] = {t: c for c, t in CATEGORY_TO_TYPE.items()}
+OBJECT_TYPES: Final[tuple[str, ...]] = tuple(CATEGORY_TO_TYPE.values())
+# Types that exist in the embedded simulator but not in iTHOR's object list.
+NOT_IN_AI2THOR: Final[frozenset[str]] = frozenset({"Banana"})
+
+
+def object_type(name: str) -> str:
+    """Accept a paper category ("teddy bear") or an objectType ("TeddyBear")."""
+    if name in TYPE_TO_CATEGORY:
+        return name
+    key = name.strip().lower()
+    if key in CATEGORY_TO_TYPE:
+        return CATEGORY_TO_TYPE[key]
+    valid = ", ".join(OBJECT_TYPES)
+    raise ValueError(f"unknown object category {name!r}; valid: {valid}")

@@ -1,0 +1,1 @@
+"""Pydantic models for every message that crosses a process boundary."""

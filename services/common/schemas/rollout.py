@@ -1,0 +1,81 @@
+"""Rollout jobs and their results: what the planner sends to simulator workers and gets back."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from pydantic import Field
+
+from services.common.actions import Action
+from services.common.schemas.base import AgentPose, BelievedObject, Goal, WireModel
+
+
+class SceneRef(WireModel):
+    name: str = Field(min_length=1, max_length=64)
+    placement_seed: Annotated[int, Field(ge=0, le=1_000_000)] = 0
+
+
+class Belief(WireModel):
+    """What the planner simulates from: the agent, the objects it believes in, the static map.
+
+    The static layout is not sent: every process regenerates it from the scene name.
+    """
+
+    scene: SceneRef
+    agent: AgentPose
+    objects: list[BelievedObject] = Field(default_factory=list, max_length=256)
+    goal: Goal
+    goal_object_id: str | None = Field(None, description="the believed goal instance, if any")
+
+
+class CandidateSpec(WireModel):
+    index: Annotated[int, Field(ge=0, lt=4096)]
+    actions: list[Action] = Field(min_length=1, max_length=20)
+
+
+class RolloutJob(WireModel):
+    request_id: str = Field(min_length=1, max_length=100)
+    candidates: list[CandidateSpec] = Field(min_length=1, max_length=64)
+    seed: Annotated[int, Field(ge=0, lt=2**63)]
+    deadline_unix_ms: float
+
+
+class CollisionEvent(WireModel):
+    step: int
+    object_id: str
+    object_type: str
+    severity: float
+
+
+class GraspEvent(WireModel):
+    step: int
+    object_id: str
+    success: bool
+
+
+class DropEvent(WireModel):
+    step: int
+    object_id: str
+
+
+class Trajectory(WireModel):
+    """The simulated outcome of one candidate. Per-step lists have H+1 entries (start first)."""
+
+    index: int
+    poses: list[tuple[float, float, float, float]] = Field(
+        description="(x, z, rotation, horizon) at the start and after every action"
+    )
+    action_success: list[bool]
+    collisions: list[CollisionEvent]
+    goal_distance_m: list[float] = Field(description="geodesic distance to the believed goal")
+    grasps: list[GraspEvent] = Field(default_factory=list)
+    drops: list[DropEvent] = Field(default_factory=list)
+    holding_goal: bool = False
+    cells_visited: list[tuple[int, int]] = Field(default_factory=list)
+
+
+class RolloutReply(WireModel):
+    request_id: str
+    worker: str
+    trajectories: list[Trajectory]
+    elapsed_ms: float

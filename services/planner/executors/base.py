@@ -1,0 +1,44 @@
+"""The RolloutExecutor interface: run K candidate rollouts from one belief before a deadline."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+from services.common.schemas.rollout import Belief, CandidateSpec, Trajectory
+
+
+@dataclass
+class ExecutorResult:
+    trajectories: dict[int, Trajectory]  # by candidate index
+    missing: list[int] = field(default_factory=list)  # candidates that missed the deadline
+    degraded: list[str] = field(default_factory=list)  # flags for the response
+
+
+class RolloutExecutor(Protocol):
+    """Implementations: `local` (a process pool) and `redis` (Redis Streams, remote workers).
+
+    `run` never waits past `deadline_unix_ms`: what has not arrived by then is reported in
+    `missing`, and the plan is scored on what arrived.
+    """
+
+    name: str
+
+    async def run(
+        self,
+        belief: Belief,
+        candidates: Sequence[CandidateSpec],
+        seed: int,
+        deadline_unix_ms: float,
+    ) -> ExecutorResult: ...
+
+    async def status(self) -> dict[str, Any]:
+        """Readiness details for /readyz, e.g. {"ready": True, "workers": 2}."""
+        ...
+
+    async def aclose(self) -> None: ...
+
+
+class ExecutorUnavailable(RuntimeError):
+    """The executor cannot run rollouts now (e.g. Redis is unreachable); the app answers 503."""

@@ -67,7 +67,9 @@ class Trajectory(WireModel):
     )
     action_success: list[bool]
     collisions: list[CollisionEvent]
-    goal_distance_m: list[float] = Field(description="geodesic distance to the believed goal")
+    goal_distance_m: list[float] | None = Field(
+        None, description="geodesic distance to the believed goal; None while it is unknown"
+    )
     grasps: list[GraspEvent] = Field(default_factory=list)
     drops: list[DropEvent] = Field(default_factory=list)
     holding_goal: bool = False

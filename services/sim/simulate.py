@@ -1,0 +1,187 @@
+"""Simulate candidates from a wire Belief: what every rollout executor and worker runs.
+
+The belief is the agent's state, the objects it believes in and the scene's static layout
+(regenerated from the scene name). Geodesic distance fields to the believed goal are cached
+per (scene, goal position), since consecutive steps of an episode share them.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from collections.abc import Sequence
+from functools import lru_cache
+from typing import Final
+
+import numpy as np
+
+from services.common.actions import ACTION_INDEX
+from services.common.schemas.rollout import (
+    Belief,
+    CandidateSpec,
+    CollisionEvent,
+    DropEvent,
+    GraspEvent,
+    Trajectory,
+)
+from services.sim.dynamics import BatchState, Statics
+from services.sim.paths import DistanceField, geodesic_field
+from services.sim.rollout import RolloutBatch, candidate_uniforms, rollout_batch
+from services.sim.scene import PlacedObject, Scene, SceneLayout
+
+CELL_M: Final = 0.5  # exploration cells
+BELIEVED_OBJECT_SIZE: Final = (0.12, 0.12, 0.12)
+
+
+@lru_cache(maxsize=64)
+def layout_for(name: str) -> SceneLayout:
+    from services.sim.layouts import generate_layout
+
+    return generate_layout(name)
+
+
+def cells_of(xz: np.ndarray) -> list[tuple[int, int]]:
+    """Distinct exploration cells of a path, in order of first visit."""
+    cells = np.floor(np.asarray(xz) / CELL_M).astype(np.int64)
+    seen: dict[tuple[int, int], None] = {}
+    for c in cells:
+        seen.setdefault((int(c[0]), int(c[1])), None)
+    return list(seen)
+
+
+class RolloutSimulator:
+    def __init__(self, max_fields: int = 256) -> None:
+        self._fields: OrderedDict[tuple[str, float, float], DistanceField] = OrderedDict()
+        self._max_fields = max_fields
+
+    def field(self, layout: SceneLayout, goal_xz: tuple[float, float]) -> DistanceField:
+        key = (layout.name, round(goal_xz[0], 2), round(goal_xz[1], 2))
+        f = self._fields.get(key)
+        if f is None:
+            f = geodesic_field(layout, np.array(goal_xz, dtype=np.float64))
+            self._fields[key] = f
+            if len(self._fields) > self._max_fields:
+                self._fields.popitem(last=False)
+        else:
+            self._fields.move_to_end(key)
+        return f
+
+    def goal_distances(self, belief: Belief, xz: np.ndarray) -> np.ndarray | None:
+        """Geodesic metres from each point to the believed goal (euclidean where off-grid)."""
+        goal = _goal_position(belief)
+        if goal is None:
+            return None
+        field = self.field(layout_for(belief.scene.name), (goal[0], goal[2]))
+        d = field.at(xz)
+        euclid = np.hypot(xz[..., 0] - goal[0], xz[..., 1] - goal[2])
+        return np.where(np.isfinite(d), d, euclid)
+
+    def simulate(
+        self, belief: Belief, candidates: Sequence[CandidateSpec], seed: int
+    ) -> list[Trajectory]:
+        layout = layout_for(belief.scene.name)
+        scene, goal_idx, held_idx = _scene_from_belief(layout, belief)
+        statics = Statics.from_scene(scene)
+        h = max(len(c.actions) for c in candidates)
+        k = len(candidates)
+        acts = np.zeros((k, h), dtype=np.int64)
+        lengths = np.array([len(c.actions) for c in candidates])
+        for i, c in enumerate(candidates):
+            acts[i, : len(c.actions)] = [ACTION_INDEX[a] for a in c.actions]
+        start = _start_state(scene, belief, held_idx)
+        uniforms = candidate_uniforms(seed, [c.index for c in candidates], h)
+        batch = rollout_batch(
+            statics, start, acts, uniforms, targets=np.full(k, goal_idx, dtype=np.int64)
+        )
+        dist = self.goal_distances(belief, batch.poses[:, :, :2])
+        return [
+            _trajectory(batch, i, int(lengths[i]), c.index, layout, scene, goal_idx, dist)
+            for i, c in enumerate(candidates)
+        ]
+
+
+def _goal_position(belief: Belief) -> tuple[float, float, float] | None:
+    if belief.goal_object_id is None:
+        return None
+    for o in belief.objects:
+        if o.object_id == belief.goal_object_id:
+            return (o.position.x, o.position.y, o.position.z)
+    return None
+
+
+def _scene_from_belief(layout: SceneLayout, belief: Belief) -> tuple[Scene, int, int]:
+    objects = [
+        PlacedObject(
+            o.object_id, o.object_type, o.position.x, o.position.y, o.position.z,
+            BELIEVED_OBJECT_SIZE, None,
+        )
+        for o in belief.objects
+    ]
+    ids = [o.object_id for o in objects]
+    held = belief.agent.held_object
+    if held is not None and held not in ids:
+        p = belief.agent.position
+        objects.append(
+            PlacedObject(held, held.split("|")[0], p.x, 1.2, p.z, BELIEVED_OBJECT_SIZE, None)
+        )
+        ids.append(held)
+    goal_idx = ids.index(belief.goal_object_id) if belief.goal_object_id in ids else -1
+    held_idx = ids.index(held) if held is not None else -1
+    return Scene(layout, belief.scene.placement_seed, tuple(objects)), goal_idx, held_idx
+
+
+def _start_state(scene: Scene, belief: Belief, held_idx: int) -> BatchState:
+    a = belief.agent
+    obj = np.array([[o.x, o.y, o.z] for o in scene.objects], dtype=np.float64).reshape(1, -1, 3)
+    return BatchState(
+        np.array([[a.position.x, a.position.z]]),
+        np.array([float(a.rotation) % 360.0]),
+        np.array([float(a.horizon)]),
+        np.array([held_idx], dtype=np.int64),
+        obj,
+    )
+
+
+def _trajectory(
+    batch: RolloutBatch,
+    i: int,
+    n: int,
+    index: int,
+    layout: SceneLayout,
+    scene: Scene,
+    goal_idx: int,
+    dist: np.ndarray | None,
+) -> Trajectory:
+    blocking = layout.blocking
+    ids = [o.object_id for o in scene.objects]
+    poses = batch.poses[i, : n + 1]
+    collisions = [
+        CollisionEvent(
+            step=t,
+            object_id=blocking[int(batch.blocker[i, t])].object_id,
+            object_type=blocking[int(batch.blocker[i, t])].object_type,
+            severity=float(batch.severity[i, t]),
+        )
+        for t in range(n)
+        if batch.blocker[i, t] >= 0
+    ]
+    grasps = [
+        GraspEvent(step=t, object_id=ids[goal_idx], success=bool(batch.grasped[i, t]))
+        for t in range(n)
+        if goal_idx >= 0 and (batch.grasped[i, t] or batch.grasp_failed[i, t])
+    ]
+    drops = [
+        DropEvent(step=t, object_id=ids[int(batch.dropped[i, t])])
+        for t in range(n)
+        if batch.dropped[i, t] >= 0
+    ]
+    return Trajectory(
+        index=index,
+        poses=[(float(p[0]), float(p[1]), float(p[2]), float(p[3])) for p in poses],
+        action_success=[bool(s) for s in batch.success[i, :n]],
+        collisions=collisions,
+        goal_distance_m=None if dist is None else [float(d) for d in dist[i, : n + 1]],
+        grasps=grasps,
+        drops=drops,
+        holding_goal=goal_idx >= 0 and int(batch.held[i, n]) == goal_idx,
+        cells_visited=cells_of(poses[:, :2]),
+    )

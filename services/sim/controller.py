@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from services.common.actions import Action
-from services.sim.dynamics import Outcome
+from services.sim.dynamics import Outcome, Statics
 from services.sim.event import Event, RenderFn
 from services.sim.metadata import build_metadata
 from services.sim.physics import first_blocker
@@ -284,7 +284,12 @@ class Controller:
         zs = oz + g * np.arange(int(np.floor((bx[1] - oz) / g)), int(np.ceil((bx[3] - oz) / g)) + 1)
         gx, gz = np.meshgrid(xs, zs, indexing="ij")
         pts = np.stack([gx.ravel(), gz.ravel()], axis=1)
-        free = first_blocker(pts, self.world.statics.boxes, self.world.statics.radius) < 0
+        # reset() asks for reachable positions before the new scene's world exists
+        world = getattr(self, "world", None)
+        statics = world.statics if world is not None and world.scene is self.scene else (
+            Statics.from_scene(self.scene)
+        )
+        free = first_blocker(pts, statics.boxes, statics.radius) < 0
         free &= (pts[:, 0] > bx[0]) & (pts[:, 0] < bx[2]) & (pts[:, 1] > bx[1]) & (pts[:, 1] < bx[3])
         grid = free.reshape(gx.shape)
         if seed_xz is None:

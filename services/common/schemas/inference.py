@@ -16,6 +16,7 @@ from services.common.schemas.base import (
     HistoryStep,
     WireModel,
 )
+from services.common.schemas.rollout import SceneRef
 
 
 class ProposeRequest(WireModel):
@@ -64,6 +65,10 @@ class DetectRequest(WireModel):
     fov_deg: Annotated[float, Field(gt=1.0, lt=179.0)] = 90.0
     pose: AgentPose | None = None
     score_threshold: Annotated[float, Field(ge=0.0, le=1.0)] = 0.5
+    scene: SceneRef | None = Field(
+        None, description="the embedded scene; needed only by the oracle detector"
+    )
+    seed: Annotated[int, Field(ge=0, lt=2**63)] = 0
 
 
 class DetectResponse(WireModel):

@@ -87,6 +87,9 @@ class Controller:
         self._validate_init()
         self._renderer: Any = None
         self.last_event: Event
+        # The kernel's report of the last navigation/interaction step (severity, grasp, drop),
+        # for callers that need more than the metadata (the ai2thor bridge).
+        self.last_report: StepReport | None = None
         self.reset(scene)
 
     # --- lifecycle -----------------------------------------------------------------------
@@ -198,12 +201,16 @@ class Controller:
             if object_id not in known:
                 raise ValueError(f"objectId {object_id!r} does not exist in {self.scene.name}")
             if action is Action.PICKUP and object_id not in self.world.object_ids:
-                return self._event(action.value, None, False, f"{object_id} is not pickupable")
+                # Time still passes (and a held object may slip), as in the batch path's
+                # target-less PickupObject, so both paths draw the same random stream.
+                object_id = None
             receptacles = {b.object_id for b in self.scene.layout.receptacles}
             if action is Action.PUT and object_id not in receptacles:
                 return self._event(action.value, None, False, f"{object_id} is not a receptacle")
         report = self.world.apply(action, object_id)
-        return self._event(action.value, report, report.success, _message(report, object_id))
+        self.last_report = report
+        name = object_id if object_id is not None else kwargs.get("objectId")
+        return self._event(action.value, report, report.success, _message(report, name))
 
     # --- non-kernel actions --------------------------------------------------------------
     def _do_Pass(self) -> Event:  # noqa: N802
@@ -363,6 +370,8 @@ def _message(report: StepReport, object_id: str | None) -> str:
         return f"{object_id} is not interactable and (perhaps it is occluded by something)."
     if o is Outcome.GRASP_FAILED:
         return f"grasp of {object_id} failed (P = sigmoid(5 * (0.3 - d)))"
+    if o is Outcome.NOT_PICKUPABLE:
+        return f"{object_id} is not pickupable"
     if o is Outcome.NOTHING_HELD:
         return "Nothing is in the agent's hand to put"
     if o is Outcome.RECEPTACLE_OUT_OF_REACH:

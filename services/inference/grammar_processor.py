@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import torch
 from transformers import LogitsProcessor, PreTrainedTokenizerBase
 
-from services.inference.prompting import ACTION_NAMES, SEPARATOR
+from services.inference.prompting import ACTION_NAMES, SEPARATOR, max_answer_chars
 
 
 @dataclass(frozen=True, slots=True)
@@ -35,7 +35,7 @@ class ActionGrammar:
         rest = [SEPARATOR + a for a in ACTION_NAMES]
         self._choices: tuple[tuple[str, ...], tuple[str, ...]] = (tuple(first), tuple(rest))
         self.alphabet = frozenset("".join(first + rest))
-        self.max_chars = 1 + max(map(len, ACTION_NAMES)) + (h - 1) * max(map(len, rest))
+        self.max_chars = max_answer_chars(h)
 
     start = GrammarState(0, "")
 

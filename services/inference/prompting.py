@@ -45,6 +45,12 @@ def action_regex(h: int) -> str:
     return f" ?{one}{rest}"
 
 
+def max_answer_chars(h: int) -> int:
+    """Characters in the longest valid answer; a bound on its token count (no empty tokens)."""
+    longest = max(map(len, ACTION_NAMES))
+    return 1 + longest + (h - 1) * (len(SEPARATOR) + longest)
+
+
 class GrammarError(ValueError):
     """Model output that is not exactly H actions of the action set."""
 

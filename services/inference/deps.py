@@ -1,0 +1,52 @@
+"""FastAPI dependencies: the app state and the backend a request asks for."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import Depends, HTTPException, Query, Request
+
+from services.inference.registry import Backends
+from services.inference.state import InferenceState
+from services.policies.protocols import Detector, Proposer
+
+
+def get_state(request: Request) -> InferenceState:
+    state: InferenceState = request.app.state.inference
+    return state
+
+
+StateDep = Annotated[InferenceState, Depends(get_state)]
+
+
+def get_backends(state: StateDep) -> Backends:
+    if state.backends is None:
+        detail = "models are still loading" if state.load_error is None else state.load_error
+        raise HTTPException(status_code=503, detail=detail)
+    return state.backends
+
+
+BackendsDep = Annotated[Backends, Depends(get_backends)]
+BackendName = Annotated[
+    str | None, Query(max_length=32, description="a loaded backend; default: the configured one")
+]
+
+
+def get_proposer(backends: BackendsDep, backend: BackendName = None) -> Proposer:
+    name = backend or backends.default_proposer
+    if name not in backends.proposers:
+        loaded = ", ".join(sorted(backends.proposers))
+        raise HTTPException(400, f"unknown or unloaded proposer backend {name!r}; loaded: {loaded}")
+    return backends.proposers[name]
+
+
+def get_detector(backends: BackendsDep, backend: BackendName = None) -> Detector:
+    name = backend or backends.default_detector
+    if name not in backends.detectors:
+        loaded = ", ".join(sorted(backends.detectors))
+        raise HTTPException(400, f"unknown or unloaded detector backend {name!r}; loaded: {loaded}")
+    return backends.detectors[name]
+
+
+ProposerDep = Annotated[Proposer, Depends(get_proposer)]
+DetectorDep = Annotated[Detector, Depends(get_detector)]

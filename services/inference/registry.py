@@ -1,0 +1,93 @@
+"""Build the configured backends from Settings (heavy imports happen here, lazily)."""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+
+from services.common.settings import Settings
+from services.policies.protocols import Detector, Proposer
+
+log = logging.getLogger(__name__)
+
+PROPOSER_BACKENDS = ("heuristic", "transformers", "vllm")
+DETECTOR_BACKENDS = ("oracle", "detr")
+
+
+class BackendConfigError(ValueError):
+    """A backend name or path that cannot work (a user error in the configuration)."""
+
+
+@dataclass
+class Backends:
+    """The loaded backends by name; the first of each kind is the default."""
+
+    proposers: dict[str, Proposer] = field(default_factory=dict)
+    detectors: dict[str, Detector] = field(default_factory=dict)
+    default_proposer: str = "heuristic"
+    default_detector: str = "oracle"
+    models: dict[str, str] = field(default_factory=dict)
+
+    async def aclose(self) -> None:
+        for backend in [*self.proposers.values(), *self.detectors.values()]:
+            close = getattr(backend, "aclose", None)
+            if close is not None:
+                await close()
+
+
+def _require(path: str | None, what: str) -> str:
+    if not path:
+        raise BackendConfigError(f"the {what} backend needs a model path (FORESIGHT_{what}_PATH)")
+    return path
+
+
+def build_proposer(name: str, settings: Settings) -> Proposer:
+    if name == "heuristic":
+        from services.policies.heuristic import HeuristicProposer
+
+        return HeuristicProposer()
+    if name == "transformers":
+        from services.inference.backends.transformers_llava import TransformersLlavaProposer
+
+        return TransformersLlavaProposer(_require(settings.llava_path, "LLAVA"), settings.device)
+    if name == "vllm":
+        from services.inference.backends.vllm_llava import VllmLlavaProposer
+
+        return VllmLlavaProposer(_require(settings.llava_path, "LLAVA"))
+    raise BackendConfigError(
+        f"unknown proposer backend {name!r}; valid: {', '.join(PROPOSER_BACKENDS)}"
+    )
+
+
+def build_detector(name: str, settings: Settings) -> Detector:
+    if name == "oracle":
+        from services.inference.backends.oracle import OracleOverHttp
+
+        return OracleOverHttp()
+    if name == "detr":
+        from services.inference.backends.detr import DetrDetector
+
+        return DetrDetector(_require(settings.detr_path, "DETR"), settings.device)
+    raise BackendConfigError(
+        f"unknown detector backend {name!r}; valid: {', '.join(DETECTOR_BACKENDS)}"
+    )
+
+
+def build_backends(settings: Settings) -> Backends:
+    """The configured proposer and detector, plus the heuristic proposer as a cheap spare."""
+    backends = Backends(
+        default_proposer=settings.proposer_backend, default_detector=settings.detector_backend
+    )
+    backends.proposers[settings.proposer_backend] = build_proposer(
+        settings.proposer_backend, settings
+    )
+    if "heuristic" not in backends.proposers:
+        backends.proposers["heuristic"] = build_proposer("heuristic", settings)
+    backends.detectors[settings.detector_backend] = build_detector(
+        settings.detector_backend, settings
+    )
+    for kind, table in (("proposer", backends.proposers), ("detector", backends.detectors)):
+        for name, backend in table.items():
+            backends.models[f"{kind}:{name}"] = str(getattr(backend, "model_name", name))
+            log.info("loaded %s backend %s", kind, name)
+    return backends

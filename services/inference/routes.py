@@ -1,0 +1,101 @@
+"""HTTP routes of the inference service (thin: validation by the schemas, work by backends)."""
+
+from __future__ import annotations
+
+import logging
+import time
+
+from fastapi import APIRouter, HTTPException, Response
+from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
+
+from services.common.schemas.inference import (
+    DetectRequest,
+    DetectResponse,
+    ProposeRequest,
+    ProposeResponse,
+)
+from services.inference.deps import BackendsDep, DetectorDep, ProposerDep, StateDep
+from services.inference.images import BadInput
+from services.policies.protocols import BackendUnavailable
+
+log = logging.getLogger(__name__)
+router = APIRouter()
+
+
+@router.get("/healthz")
+async def healthz() -> dict[str, str]:
+    return {"status": "ok"}
+
+
+@router.get("/readyz")
+async def readyz(state: StateDep, response: Response) -> dict[str, object]:
+    if not state.ready:
+        response.status_code = 503
+        return {"ready": False, "error": state.load_error}
+    return {"ready": True, "models": state.loaded_models}
+
+
+@router.get("/metrics")
+async def metrics(state: StateDep) -> Response:
+    return Response(generate_latest(state.metrics.registry), media_type=CONTENT_TYPE_LATEST)
+
+
+@router.get("/v1/models")
+async def models(backends: BackendsDep) -> dict[str, object]:
+    return {
+        "proposers": sorted(backends.proposers),
+        "detectors": sorted(backends.detectors),
+        "default_proposer": backends.default_proposer,
+        "default_detector": backends.default_detector,
+        "models": backends.models,
+    }
+
+
+def _fail(state: StateDep, route: str, backend: str, exc: Exception) -> HTTPException:
+    """Map a backend exception to an HTTP error (user errors 422, outages 503, bugs 500)."""
+    if isinstance(exc, BadInput):
+        status, detail = 422, str(exc)
+    elif isinstance(exc, BackendUnavailable):
+        status, detail = 503, f"{backend} backend unavailable: {exc}"
+    else:
+        log.exception("%s failed on backend %s", route, backend)
+        status, detail = 500, f"internal error in the {backend} backend"
+    state.metrics.requests.labels(route, backend, str(status)).inc()
+    return HTTPException(status_code=status, detail=detail)
+
+
+@router.post("/v1/propose")
+async def propose(
+    request: ProposeRequest, proposer: ProposerDep, state: StateDep
+) -> ProposeResponse:
+    start = time.perf_counter()
+    try:
+        result = await proposer.propose(request)
+    except Exception as exc:
+        raise _fail(state, "propose", proposer.name, exc) from None
+    if len(result.sequences) != request.k or any(
+        len(s.actions) != request.h for s in result.sequences
+    ):
+        log.error(
+            "proposer %s broke its contract (k=%d, h=%d)", proposer.name, request.k, request.h
+        )
+        raise _fail(state, "propose", proposer.name, RuntimeError("wrong shape"))
+    m = state.metrics
+    m.latency.labels("propose", proposer.name).observe(time.perf_counter() - start)
+    m.requests.labels("propose", proposer.name, "200").inc()
+    m.sequences.labels(proposer.name).inc(len(result.sequences))
+    return result
+
+
+@router.post("/v1/detect")
+async def detect(request: DetectRequest, detector: DetectorDep, state: StateDep) -> DetectResponse:
+    start = time.perf_counter()
+    try:
+        result = await detector.detect(request)
+    except Exception as exc:
+        raise _fail(state, "detect", detector.name, exc) from None
+    m = state.metrics
+    m.latency.labels("detect", detector.name).observe(time.perf_counter() - start)
+    m.requests.labels("detect", detector.name, "200").inc()
+    m.detections.labels(detector.name).inc(len(result.detections))
+    return result

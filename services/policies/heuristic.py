@@ -74,12 +74,29 @@ class HeuristicPolicy:
         self.pickup = request.goal.type == "pickup" and state.held_object is None
         hist = request.history
         self.recent = np.array([[h.position.x, h.position.z] for h in hist[-16:]]).reshape(-1, 2)
+        # History entries are (pose the action was taken from, action): a MoveAhead that left
+        # the agent where it was is the feedback "you bumped into something".
         self.bumped = bool(
-            len(hist) >= 2
-            and hist[-2].action is Action.MOVE_AHEAD
-            and abs(hist[-1].position.x - hist[-2].position.x) < 1e-6
-            and abs(hist[-1].position.z - hist[-2].position.z) < 1e-6
+            hist
+            and hist[-1].action is Action.MOVE_AHEAD
+            and abs(hist[-1].position.x - sx) < 1e-6
+            and abs(hist[-1].position.z - sz) < 1e-6
         )
+
+        # How often recent moves hit something, and which way the agent last turned: a model
+        # reading its own history turns further after repeated bumps.
+        poses = [(h.position.x, h.position.z) for h in hist[-8:]] + [(sx, sz)]
+        self.recent_bumps = sum(
+            1
+            for h, nxt in zip(hist[-8:], poses[1:], strict=True)
+            if h.action is Action.MOVE_AHEAD
+            and abs(h.position.x - nxt[0]) < 1e-6
+            and abs(h.position.z - nxt[1]) < 1e-6
+        )
+        turns = [
+            h.action for h in hist[-4:] if h.action in (Action.ROTATE_LEFT, Action.ROTATE_RIGHT)
+        ]
+        self.last_turn = ACTION_INDEX[turns[-1]] if turns else -1
 
     def logits(
         self,
@@ -88,16 +105,25 @@ class HeuristicPolicy:
         heading: NDArray[np.float64],
         horizon: NDArray[np.float64],
         t: int,
+        prev: NDArray[np.int64],
     ) -> NDArray[np.float64]:
+        """prev: the previous action of each sequence (-1 at t = 0)."""
         k = x.shape[0]
         lg = np.tile(PRIOR, (k, 1))
+        # Text plans are coherent: a turn tends to continue the same way, rarely reverses.
+        lg[:, ROT_L] += np.where(prev == ROT_L, 1.2, np.where(prev == ROT_R, -1.5, 0.0))
+        lg[:, ROT_R] += np.where(prev == ROT_R, 1.2, np.where(prev == ROT_L, -1.5, 0.0))
         # Prefer a level camera for walking.
         lg[:, LOOK_U] += np.where(horizon > 0, 1.5, -1.0)
         lg[:, LOOK_D] += np.where(horizon < 0, 1.5, 0.0)
         if t == 0 and self.bumped:
             lg[:, MOVE] -= 3.0
-            lg[:, ROT_L] += 1.0
-            lg[:, ROT_R] += 1.0
+            lg[:, ROT_L] += 1.5
+            lg[:, ROT_R] += 1.5
+        if t == 0 and self.recent_bumps:
+            lg[:, MOVE] -= min(self.recent_bumps, 3) * 1.0
+            if self.last_turn >= 0:
+                lg[:, self.last_turn] += 2.0
         if self.goal is None:
             return self._explore(lg, x, z, heading)
         gx, gy, gz = self.goal
@@ -124,15 +150,17 @@ class HeuristicPolicy:
         z: NDArray[np.float64],
         heading: NDArray[np.float64],
     ) -> NDArray[np.float64]:
-        lg[:, MOVE] += 0.8
-        lg[:, ROT_L] += 0.3
-        lg[:, ROT_R] += 0.3
+        lg[:, MOVE] += 0.5
+        lg[:, ROT_L] += 0.4
+        lg[:, ROT_R] += 0.4
         if self.recent.shape[0]:
             rad = np.deg2rad(heading)
             ax = x + 1.0 * np.sin(rad)
             az = z + 1.0 * np.cos(rad)
             d = np.min(
-                np.hypot(ax[:, None] - self.recent[None, :, 0], az[:, None] - self.recent[None, :, 1]),
+                np.hypot(
+                    ax[:, None] - self.recent[None, :, 0], az[:, None] - self.recent[None, :, 1]
+                ),
                 axis=1,
             )
             lg[:, MOVE] -= 1.2 * (d < 0.5)
@@ -174,13 +202,15 @@ def sample_sequences(
     u = np.stack([r.random(h) for r in rngs]).reshape(k, h)
     actions = np.empty((k, h), dtype=np.int64)
     logps = np.empty((k, h))
+    prev = np.full(k, -1, dtype=np.int64)
     for t in range(h):
-        lg = policy.logits(x, z, heading, horizon, t)
+        lg = policy.logits(x, z, heading, horizon, t, prev)
         probs = nucleus_probs(lg, request.temperature, request.top_p)
         a = sample_rows(probs, u[:, t])
         actions[:, t] = a
         logps[:, t] = log_softmax(lg)[np.arange(k), a]
         imagine(a, x, z, heading, horizon)
+        prev = a
     return actions, logps
 
 

@@ -327,9 +327,7 @@ def step(
         elif cand.size:
             gaps = circle_box_gap(s.xz[cand], statics.receptacles)  # (C, R)
             rt = (
-                np.full(k, -1, dtype=np.int64)
-                if receptacle_targets is None
-                else receptacle_targets
+                np.full(k, -1, dtype=np.int64) if receptacle_targets is None else receptacle_targets
             )
             chosen = np.where(rt[cand] >= 0, rt[cand], np.argmin(gaps, axis=1))
             gap = gaps[np.arange(cand.size), chosen]

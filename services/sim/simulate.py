@@ -111,8 +111,13 @@ def _goal_position(belief: Belief) -> tuple[float, float, float] | None:
 def _scene_from_belief(layout: SceneLayout, belief: Belief) -> tuple[Scene, int, int]:
     objects = [
         PlacedObject(
-            o.object_id, o.object_type, o.position.x, o.position.y, o.position.z,
-            BELIEVED_OBJECT_SIZE, None,
+            o.object_id,
+            o.object_type,
+            o.position.x,
+            o.position.y,
+            o.position.z,
+            BELIEVED_OBJECT_SIZE,
+            None,
         )
         for o in belief.objects
     ]

@@ -71,9 +71,7 @@ class World:
         self.object_ids = [o.object_id for o in scene.objects]
         self._index = {oid: i for i, oid in enumerate(self.object_ids)}
         self._receptacle_index = {b.object_id: i for i, b in enumerate(scene.layout.receptacles)}
-        obj = np.array([[o.x, o.y, o.z] for o in scene.objects], dtype=np.float64).reshape(
-            1, -1, 3
-        )
+        obj = np.array([[o.x, o.y, o.z] for o in scene.objects], dtype=np.float64).reshape(1, -1, 3)
         self.state = BatchState(
             np.array([[x, z]], dtype=np.float64),
             np.array([float(wrap_degrees(np.array([heading]))[0])]),

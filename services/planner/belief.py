@@ -1,0 +1,101 @@
+"""Perception into belief: detections (given, detected or oracle) merged with the memory."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from services.common.schemas.base import AgentPose, BelievedObject, Detection
+from services.common.schemas.plan import PlanRequest
+from services.common.schemas.rollout import Belief
+
+MERGE_RADIUS_M = 0.5
+NEGATIVE_EVIDENCE = 0.6
+FORGET_BELOW = 0.2
+MAX_BELIEVED = 256
+
+
+def detections_to_objects(detections: Sequence[Detection]) -> list[BelievedObject]:
+    out = []
+    for d in detections:
+        if d.position is None:
+            continue  # a 2-D box without depth cannot be placed in the world
+        oid = d.object_id or (f"{d.object_type}|det|{d.position.x:+06.2f}|{d.position.z:+06.2f}")
+        out.append(
+            BelievedObject(
+                object_id=oid, object_type=d.object_type, position=d.position, confidence=d.score
+            )
+        )
+    return out
+
+
+def in_view(
+    pose: AgentPose, obj: BelievedObject, hfov_deg: float = 90.0, reach_m: float = 1.5
+) -> bool:
+    """Whether a remembered object lies in the current view cone (occlusion ignored)."""
+    dx = obj.position.x - pose.position.x
+    dz = obj.position.z - pose.position.z
+    if dx * dx + dz * dz > reach_m * reach_m:
+        return False
+    bearing = math.degrees(math.atan2(dx, dz))
+    off = (bearing - pose.rotation + 180.0) % 360.0 - 180.0
+    return abs(off) <= hfov_deg / 2
+
+
+def merge(
+    memory: Sequence[BelievedObject],
+    seen: Sequence[BelievedObject],
+    pose: AgentPose | None = None,
+) -> list[BelievedObject]:
+    """New sightings replace remembered objects of the same type within 0.5 m (or same id).
+
+    Negative evidence: a remembered object that should be in view but was not seen loses 60%
+    of its confidence, and is forgotten below 0.2 — so a false positive does not lure the
+    agent for the rest of the episode.
+    """
+    kept: list[BelievedObject] = []
+    for m in memory:
+        if (
+            pose is not None
+            and in_view(pose, m)
+            and not any(s.object_type == m.object_type for s in seen)
+        ):
+            conf = m.confidence * (1.0 - NEGATIVE_EVIDENCE)
+            if conf < FORGET_BELOW:
+                continue
+            m = m.model_copy(update={"confidence": conf})
+        replaced = any(
+            s.object_id == m.object_id
+            or (
+                s.object_type == m.object_type
+                and (s.position.x - m.position.x) ** 2 + (s.position.z - m.position.z) ** 2
+                < MERGE_RADIUS_M**2
+            )
+            for s in seen
+        )
+        if not replaced:
+            kept.append(m)
+    merged = [*seen, *kept]
+    return merged[:MAX_BELIEVED]
+
+
+def build_belief(request: PlanRequest, objects: list[BelievedObject]) -> Belief:
+    goal_type = request.goal.object_type
+    p = request.state.position
+    candidates = [o for o in objects if o.object_type == goal_type]
+    goal_id = None
+    if candidates:
+        best = max(
+            candidates,
+            key=lambda o: (
+                o.confidence - 0.05 * ((o.position.x - p.x) ** 2 + (o.position.z - p.z) ** 2) ** 0.5
+            ),
+        )
+        goal_id = best.object_id
+    return Belief(
+        scene=request.scene,
+        agent=request.state,
+        objects=objects,
+        goal=request.goal,
+        goal_object_id=goal_id,
+    )

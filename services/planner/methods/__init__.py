@@ -1,0 +1,1 @@
+"""Planning methods behind one interface (`PlanningMethod.choose`)."""

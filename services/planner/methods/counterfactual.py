@@ -1,0 +1,32 @@
+"""The paper's method: K proposals, each simulated forward and scored; act on the best."""
+
+from __future__ import annotations
+
+from services.planner.methods.base import Decision, StepContext
+from services.planner.methods.evaluate import best_index, propose, simulate_and_score
+
+DEFAULT_TEMPERATURE = 0.7
+DEFAULT_TOP_P = 0.9
+
+
+class Counterfactual:
+    name = "counterfactual"
+
+    async def choose(self, ctx: StepContext) -> Decision:
+        r = ctx.request
+        t = DEFAULT_TEMPERATURE if r.temperature is None else r.temperature
+        p = DEFAULT_TOP_P if r.top_p is None else r.top_p
+        seqs, propose_ms = await propose(ctx, r.k, t, p)
+        ev = await simulate_and_score(ctx, seqs)
+        degraded = list(ev.degraded)
+        if ev.rollouts == 0:
+            degraded.append("no_rollouts")
+        return Decision(
+            chosen=best_index(ev.candidates),
+            candidates=ev.candidates,
+            rollouts=ev.rollouts,
+            degraded=degraded,
+            propose_ms=propose_ms,
+            simulate_ms=ev.simulate_ms,
+            score_ms=ev.score_ms,
+        )

@@ -1,0 +1,96 @@
+"""Shared steps of the methods: ask the proposer, simulate distinct candidates, score them."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from services.common.actions import Action
+from services.common.schemas.inference import ProposedSequence, ProposeRequest
+from services.common.schemas.plan import CandidateOut
+from services.common.schemas.rollout import CandidateSpec
+from services.planner.methods.base import StepContext
+from services.planner.scoring import score_terms, summarise, total_score
+
+
+@dataclass
+class Evaluated:
+    candidates: list[CandidateOut]
+    rollouts: int
+    degraded: list[str]
+    simulate_ms: float
+    score_ms: float
+
+
+async def propose(
+    ctx: StepContext, k: int, temperature: float, top_p: float
+) -> tuple[list[ProposedSequence], float]:
+    r = ctx.request
+    t0 = time.perf_counter()
+    resp = await ctx.proposer.propose(
+        ProposeRequest(
+            image_b64=r.observation.image_b64,
+            state=r.state,
+            goal=r.goal,
+            objects=ctx.belief.objects,
+            history=r.history[-64:],
+            k=k,
+            h=r.h,
+            temperature=temperature,
+            top_p=top_p,
+            seed=r.seed,
+        )
+    )
+    return list(resp.sequences), (time.perf_counter() - t0) * 1000
+
+
+def unsimulated(seqs: Sequence[ProposedSequence]) -> list[CandidateOut]:
+    return [CandidateOut(actions=s.actions, logprob=s.logprob) for s in seqs]
+
+
+async def simulate_and_score(ctx: StepContext, seqs: Sequence[ProposedSequence]) -> Evaluated:
+    """Identical sequences are simulated once and share their outcome."""
+    t0 = time.perf_counter()
+    distinct: dict[tuple[Action, ...], int] = {}
+    for s in seqs:
+        distinct.setdefault(tuple(s.actions), len(distinct))
+    specs = [CandidateSpec(index=i, actions=list(a)) for a, i in distinct.items()]
+    result = await ctx.executor.run(ctx.belief, specs, ctx.request.seed, ctx.deadline_unix_ms)
+    t1 = time.perf_counter()
+    pickup = ctx.request.goal.type == "pickup"
+    out = []
+    for s in seqs:
+        traj = result.trajectories.get(distinct[tuple(s.actions)])
+        if traj is None:
+            out.append(CandidateOut(actions=s.actions, logprob=s.logprob))
+            continue
+        terms = score_terms(traj, s.mean_logprob, ctx.visited, pickup_goal=pickup)
+        out.append(
+            CandidateOut(
+                actions=s.actions,
+                logprob=s.logprob,
+                terms=terms,
+                score=total_score(terms, ctx.request.weights),
+                outcome=summarise(traj),
+                simulated=True,
+            )
+        )
+    t2 = time.perf_counter()
+    return Evaluated(
+        candidates=out,
+        rollouts=len(result.trajectories),
+        degraded=list(result.degraded),
+        simulate_ms=(t1 - t0) * 1000,
+        score_ms=(t2 - t1) * 1000,
+    )
+
+
+def best_index(candidates: Sequence[CandidateOut]) -> int:
+    """Highest score; ties broken by log-likelihood, then by order. Unsimulated ones rank last."""
+
+    def key(i: int) -> tuple[int, float, float, int]:
+        c = candidates[i]
+        return (1 if c.score is not None else 0, c.score or 0.0, c.logprob, -i)
+
+    return max(range(len(candidates)), key=key)

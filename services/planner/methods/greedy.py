@@ -1,0 +1,19 @@
+"""Greedy chain-of-thought baseline: one sample at T = 0.2, no simulation."""
+
+from __future__ import annotations
+
+from services.planner.methods.base import Decision, StepContext
+from services.planner.methods.evaluate import propose, unsimulated
+
+GREEDY_TEMPERATURE = 0.2
+
+
+class Greedy:
+    name = "greedy"
+
+    async def choose(self, ctx: StepContext) -> Decision:
+        r = ctx.request
+        t = GREEDY_TEMPERATURE if r.temperature is None else r.temperature
+        p = 0.9 if r.top_p is None else r.top_p
+        seqs, ms = await propose(ctx, 1, t, p)
+        return Decision(chosen=0, candidates=unsimulated(seqs), propose_ms=ms)

@@ -35,7 +35,7 @@ from typing import Final
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from services.sim.camera import Intrinsics, camera_pose, pixel_directions, pixel_rays
+from services.sim.camera import Intrinsics, camera_pose, pixel_rays
 from services.sim.palette import (
     SHADE_BOTTOM,
     SHADE_SIDE_X,
@@ -54,6 +54,7 @@ Box2D = tuple[int, int, int, int]
 
 FAR_M: Final = 20.0  # ai2thor's default far plane: depth where a ray meets nothing
 _BIG: Final = np.float32(1e9)
+_NEAR_REACH_M: Final = 1.0
 # Face codes within a box; a pixel's surface code is box * 4 + face.
 _TOP, _BOTTOM, _SIDE_X, _SIDE_Z = 0, 1, 2, 3
 
@@ -121,6 +122,7 @@ class _Rays:
     r_fc: F32  # (P,) horizontal distance to the floor or ceiling, _BIG if parallel
     fc_code: NDArray[np.intp]  # (P,) surface code of floor or ceiling
     bin_az: F64  # (A,) bin centre azimuths relative to the heading, radians
+    view: tuple[float, float, float]  # (lo, hi) azimuths of far-reaching bins; reach of the rest
 
 
 class Renderer:
@@ -201,6 +203,16 @@ class Renderer:
         r_fc = np.where(down, -h * inv_s, (self.ceiling - h) * inv_s)
         r_fc = np.where(np.abs(dy) > 1e-12, r_fc, float(_BIG))
         n_codes = 4 * len(self.ids)
+        # Steep rays meet the floor close by: they may fan out over every azimuth (looking down
+        # past the nadir), but only boxes within their short reach matter to them.
+        reach = np.zeros(used.size)
+        np.maximum.at(reach, bins, np.minimum(r_fc, 1e6))
+        far = reach > _NEAR_REACH_M
+        view = (
+            float(bin_az[far].min()) if far.any() else 0.0,
+            float(bin_az[far].max()) if far.any() else 0.0,
+            float(reach[~far].max()) if (~far).any() else 0.0,
+        )
         return _Rays(
             bin2=bins.astype(np.intp),
             down=down.astype(np.intp),
@@ -209,6 +221,7 @@ class Renderer:
             r_fc=np.minimum(r_fc, float(_BIG)).astype(np.float32),
             fc_code=np.where(down, n_codes, n_codes + 1).astype(np.intp),
             bin_az=np.asarray(bin_az, dtype=np.float64),
+            view=view,
         )
 
     # -- per frame --------------------------------------------------------------------------
@@ -254,29 +267,36 @@ class Renderer:
         """
         rays = self._rays_for(horizon)
         boxes = self._boxes(object_positions, hidden)
-        cand_box, rin_t, rout_t, enter_t, exit_t, axis_t, m = self._candidates(
-            boxes, rays.bin_az, x, z, heading
+        cand_box, rin_t, rout_t, enter_t, exit_t, axis_t, count, m = self._candidates(
+            boxes, rays.bin_az, rays.view, x, z, heading
         )
         best = rays.r_fc.copy()
         slot = np.full(best.shape, -1, dtype=np.intp)
         if m:
             q0 = rays.bin2 * (2 * m) + rays.down
-            tent = np.empty_like(best)
-            texit = np.empty_like(best)
-            tmp = np.empty_like(best)
-            closer = np.empty(best.shape, dtype=bool)
+            n_pix = best.shape[0]
+            occupied = np.take(count, rays.bin2)
             for k in range(m):
-                q = q0 + 2 * k if k else q0
-                np.take(enter_t, q, out=tmp)
-                np.multiply(tmp, rays.inv_s, out=tmp)
-                np.maximum(np.take(rin_t, q), tmp, out=tent)
-                np.take(exit_t, q, out=tmp)
-                np.multiply(tmp, rays.inv_s, out=tmp)
-                np.minimum(np.take(rout_t, q), tmp, out=texit)
-                np.less_equal(tent, texit, out=closer)
-                closer &= tent < best
-                np.copyto(best, tent, where=closer)
-                np.copyto(slot, k, where=closer)
+                # Only the pixels whose bin has a k-th candidate: far fewer for the later slots.
+                sel = None if k == 0 else np.flatnonzero(occupied > k)
+                if sel is not None and sel.size > 0.6 * n_pix:
+                    sel = None
+                if sel is not None and sel.size == 0:
+                    break
+                q = q0 + 2 * k if sel is None else q0[sel] + 2 * k
+                inv_s = rays.inv_s if sel is None else rays.inv_s[sel]
+                cur = best if sel is None else best[sel]
+                tent = np.maximum(np.take(rin_t, q), np.take(enter_t, q) * inv_s)
+                texit = np.minimum(np.take(rout_t, q), np.take(exit_t, q) * inv_s)
+                closer = tent <= texit
+                closer &= tent < cur
+                if sel is None:
+                    np.copyto(best, tent, where=closer)
+                    np.copyto(slot, k, where=closer)
+                else:
+                    idx = sel[closer]
+                    best[idx] = tent[closer]
+                    slot[idx] = k
         hit = slot >= 0
         if m:
             qb = rays.bin2 * (2 * m) + rays.down + 2 * np.maximum(slot, 0)
@@ -303,13 +323,14 @@ class Renderer:
 
     @staticmethod
     def _in_view(
-        boxes: F64, bin_az: F64, x: float, z: float, heading: float
+        boxes: F64, view: tuple[float, float, float], x: float, z: float, heading: float
     ) -> tuple[F64, NDArray[np.intp]]:
-        """The boxes whose footprint overlaps the view's azimuth range, and their indices.
+        """The boxes a ray can meet, and their indices: those overlapping the azimuth range of
+        the far-reaching rays, plus those within the reach of the steep ones.
 
         Culling first keeps the (bins x boxes) slab test proportional to what is in view.
         """
-        lo, hi = float(bin_az.min()) - 0.01, float(bin_az.max()) + 0.01
+        lo, hi, reach = view[0] - 0.01, view[1] + 0.01, view[2] + 0.05
         if hi - lo >= 2 * math.pi - 0.1:
             return boxes, np.arange(boxes.shape[0])
         cx = np.stack([boxes[:, 0], boxes[:, 2], boxes[:, 2], boxes[:, 0]], axis=1) - x
@@ -319,12 +340,9 @@ class Renderer:
         centre = np.angle(np.exp(1j * (mid - math.radians(heading))))
         b0 = centre + rel.min(axis=1)
         b1 = centre + rel.max(axis=1)
-        near = (
-            (x >= boxes[:, 0] - 0.05)
-            & (x <= boxes[:, 2] + 0.05)
-            & (z >= boxes[:, 1] - 0.05)
-            & (z <= boxes[:, 3] + 0.05)
-        )
+        gap_x = np.maximum(np.maximum(boxes[:, 0] - x, 0.0), x - boxes[:, 2])
+        gap_z = np.maximum(np.maximum(boxes[:, 1] - z, 0.0), z - boxes[:, 3])
+        near = gap_x * gap_x + gap_z * gap_z <= reach * reach
         hit = near.copy()
         for shift in (-2 * math.pi, 0.0, 2 * math.pi):
             hit |= (b0 + shift <= hi) & (b1 + shift >= lo)
@@ -332,14 +350,20 @@ class Renderer:
         return boxes[keep], keep
 
     def _candidates(
-        self, boxes: F64, bin_az: F64, x: float, z: float, heading: float
-    ) -> tuple[I32, F32, F32, F32, F32, NDArray[np.intp], int]:
+        self,
+        boxes: F64,
+        bin_az: F64,
+        view: tuple[float, float, float],
+        x: float,
+        z: float,
+        heading: float,
+    ) -> tuple[I32, F32, F32, F32, F32, NDArray[np.intp], NDArray[np.intp], int]:
         """Per azimuth bin, the boxes a ray could meet before the nearest full-height wall.
 
         Returns flat lookup tables indexed by ``(bin * m + slot) * 2 + down``; empty slots can
         never be hit (entry _BIG, exit -_BIG).
         """
-        boxes, keep = self._in_view(boxes, bin_az, x, z, heading)
+        boxes, keep = self._in_view(boxes, view, x, z, heading)
         theta = math.radians(heading) + bin_az
         dx = np.sin(theta)
         dz = np.cos(theta)
@@ -372,12 +396,15 @@ class Renderer:
         m = min(self.max_candidates, count)
         if m == 0:
             e32 = np.zeros(0, dtype=np.float32)
-            return (np.zeros(0, dtype=np.int32), e32, e32, e32, e32, np.zeros(0, np.intp), 0)
+            e_int = np.zeros(0, dtype=np.intp)
+            return (np.zeros(0, dtype=np.int32), e32, e32, e32, e32, e_int, e_int, 0)
         sub = key[:, seen]
         if seen.size > m:
             part = np.argpartition(sub, m - 1, axis=1)[:, :m]
         else:
             part = np.broadcast_to(np.arange(seen.size), (a, seen.size))
+        # Nearest first, so that a bin's occupied slots are 0 .. count - 1.
+        part = np.take_along_axis(part, np.argsort(np.take_along_axis(sub, part, 1), 1), 1)
         cand = seen[part]  # (A, m) indices into the boxes in view
         ok = np.isfinite(np.take_along_axis(sub, part, axis=1))
         c_rin = np.where(ok, np.take_along_axis(rin, cand, axis=1), _BIG)
@@ -395,6 +422,7 @@ class Renderer:
             enter.astype(np.float32).ravel(),
             exit_.astype(np.float32).ravel(),
             np.broadcast_to(c_axis[:, :, None], two).astype(np.intp).ravel(),
+            ok.sum(axis=1).astype(np.intp),
             m,
         )
 
@@ -507,6 +535,5 @@ __all__ = [
     "Renderer",
     "instance_boxes",
     "median_render_ms",
-    "pixel_directions",
     "reference_render",
 ]

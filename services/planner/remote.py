@@ -1,0 +1,101 @@
+"""The planner's clients of the inference service: HttpProposer and HttpDetector.
+
+Connection errors, timeouts and 5xx answers raise BackendUnavailable, which the planner turns
+into its fallback (heuristic proposer / oracle detector) and a `degraded` flag. A 4xx answer is
+our own request being wrong, so it raises RemoteRequestError instead of silently falling back.
+"""
+
+from __future__ import annotations
+
+from typing import TypeVar
+
+import httpx
+from pydantic import BaseModel, ValidationError
+
+from services.common.schemas.inference import (
+    DetectRequest,
+    DetectResponse,
+    ProposeRequest,
+    ProposeResponse,
+)
+from services.policies.protocols import BackendUnavailable
+
+R = TypeVar("R", bound=BaseModel)
+
+
+class RemoteRequestError(ValueError):
+    """The inference service refused the request (4xx): a bug on the planner's side."""
+
+    def __init__(self, status: int, detail: str) -> None:
+        super().__init__(f"inference service answered {status}: {detail}")
+        self.status = status
+        self.detail = detail
+
+
+class InferenceClient:
+    """One pooled AsyncClient; `client` may be injected (tests: httpx.ASGITransport)."""
+
+    def __init__(
+        self,
+        base_url: str,
+        timeout_s: float = 5.0,
+        client: httpx.AsyncClient | None = None,
+        backend: str | None = None,
+    ) -> None:
+        self.base_url = base_url.rstrip("/")
+        self.timeout = httpx.Timeout(timeout_s, connect=min(timeout_s, 2.0))
+        self._owns_client = client is None
+        self.client = client if client is not None else httpx.AsyncClient(timeout=self.timeout)
+        self.params = {"backend": backend} if backend else {}
+
+    async def post(self, path: str, body: BaseModel, response_type: type[R]) -> R:
+        url = f"{self.base_url}{path}"
+        try:
+            resp = await self.client.post(
+                url,
+                content=body.model_dump_json(),
+                headers={"content-type": "application/json"},
+                params=self.params,
+                timeout=self.timeout,
+            )
+        except httpx.TimeoutException as exc:
+            raise BackendUnavailable(f"{url} timed out after {self.timeout.read}s") from exc
+        except httpx.TransportError as exc:
+            raise BackendUnavailable(f"{url} unreachable: {type(exc).__name__}: {exc}") from exc
+        if resp.status_code >= 500:
+            raise BackendUnavailable(f"{url} answered {resp.status_code}: {resp.text[:200]}")
+        if resp.status_code >= 400:
+            raise RemoteRequestError(resp.status_code, resp.text[:500])
+        try:
+            return response_type.model_validate_json(resp.content)
+        except ValidationError as exc:
+            raise BackendUnavailable(f"{url} sent an invalid {response_type.__name__}") from exc
+
+    async def aclose(self) -> None:
+        if self._owns_client:
+            await self.client.aclose()
+
+
+class HttpProposer:
+    name = "http"
+
+    def __init__(self, client: InferenceClient) -> None:
+        self.client = client
+
+    async def propose(self, request: ProposeRequest) -> ProposeResponse:
+        resp = await self.client.post("/v1/propose", request, ProposeResponse)
+        if len(resp.sequences) != request.k or any(
+            len(s.actions) != request.h for s in resp.sequences
+        ):
+            raise BackendUnavailable("the inference service returned the wrong number of actions")
+        return resp
+
+
+class HttpDetector:
+    name = "http"
+
+    def __init__(self, client: InferenceClient) -> None:
+        self.client = client
+
+    async def detect(self, request: DetectRequest) -> DetectResponse:
+        return await self.client.post("/v1/detect", request, DetectResponse)

@@ -1,0 +1,110 @@
+"""PlannerClient: POST /plan over httpx, sync and async, with timeouts.
+
+Retries happen on connection errors only (the request never reached the planner), never on
+timeouts or HTTP errors, so a slow plan is not sent twice.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from typing import Any
+
+import httpx
+
+from services.common.schemas.plan import PlanRequest, PlanResponse
+
+
+class PlannerError(RuntimeError):
+    def __init__(self, status: int, detail: Any) -> None:
+        super().__init__(f"planner answered {status}: {detail}")
+        self.status = status
+        self.detail = detail
+
+
+def _body(request: PlanRequest) -> dict[str, Any]:
+    return request.model_dump(mode="json", by_alias=True, exclude_none=True)
+
+
+def _parse(resp: httpx.Response) -> PlanResponse:
+    if resp.status_code != 200:
+        try:
+            detail = resp.json().get("detail")
+        except ValueError:
+            detail = resp.text
+        raise PlannerError(resp.status_code, detail)
+    return PlanResponse.model_validate_json(resp.content)
+
+
+class PlannerClient:
+    def __init__(
+        self,
+        base_url: str = "http://127.0.0.1:8000",
+        *,
+        timeout_s: float = 10.0,
+        retries: int = 3,
+        backoff_s: float = 0.2,
+        transport: httpx.BaseTransport | None = None,
+    ) -> None:
+        self._http = httpx.Client(base_url=base_url, timeout=timeout_s, transport=transport)
+        self.retries = retries
+        self.backoff_s = backoff_s
+
+    def plan(self, request: PlanRequest) -> PlanResponse:
+        for attempt in range(self.retries + 1):
+            try:
+                return _parse(self._http.post("/plan", json=_body(request)))
+            except httpx.ConnectError:
+                if attempt == self.retries:
+                    raise
+                time.sleep(self.backoff_s * 2**attempt)
+        raise AssertionError("unreachable")
+
+    def healthy(self) -> bool:
+        try:
+            return self._http.get("/healthz").status_code == 200
+        except httpx.HTTPError:
+            return False
+
+    def close(self) -> None:
+        self._http.close()
+
+    def __enter__(self) -> PlannerClient:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class AsyncPlannerClient:
+    def __init__(
+        self,
+        base_url: str = "http://127.0.0.1:8000",
+        *,
+        timeout_s: float = 10.0,
+        retries: int = 3,
+        backoff_s: float = 0.2,
+        transport: httpx.AsyncBaseTransport | None = None,
+    ) -> None:
+        self._http = httpx.AsyncClient(base_url=base_url, timeout=timeout_s, transport=transport)
+        self.retries = retries
+        self.backoff_s = backoff_s
+
+    async def plan(self, request: PlanRequest) -> PlanResponse:
+        for attempt in range(self.retries + 1):
+            try:
+                return _parse(await self._http.post("/plan", json=_body(request)))
+            except httpx.ConnectError:
+                if attempt == self.retries:
+                    raise
+                await asyncio.sleep(self.backoff_s * 2**attempt)
+        raise AssertionError("unreachable")
+
+    async def aclose(self) -> None:
+        await self._http.aclose()
+
+    async def __aenter__(self) -> AsyncPlannerClient:
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.aclose()

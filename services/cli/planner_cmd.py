@@ -1,0 +1,72 @@
+"""`foresight serve`, `foresight planner`, `foresight demo` and `foresight bench plan`."""
+
+from __future__ import annotations
+
+import argparse
+import os
+from typing import Any
+
+
+def add_parser(sub: Any) -> None:
+    for name, help_text in (
+        ("serve", "all-in-one on one machine: the planner with local rollout workers"),
+        ("planner", "the planner service alone (rollouts through --queue or local)"),
+    ):
+        p = sub.add_parser(name, help=help_text)
+        p.add_argument("--host", default=None)
+        p.add_argument("--port", type=int, default=None)
+        p.add_argument("--queue", default=None, help="redis://… to use the Redis worker pool")
+        p.add_argument("--workers", type=int, default=None, help="local rollout processes")
+        p.set_defaults(func=_serve)
+    d = sub.add_parser("demo", help="one episode end to end over HTTP, with a picture")
+    d.add_argument("--out", default="out/demo", help="folder for demo.png")
+    d.add_argument("--scene", default="FloorPlan201")
+    d.add_argument("--seed", type=int, default=42)
+    d.add_argument("--method", default="counterfactual")
+    d.add_argument("--port", type=int, default=0, help="0 = a free port")
+    d.set_defaults(func=_demo)
+
+
+def add_bench(bench: Any) -> None:
+    b = bench.add_parser("plan", help="per-step latency over HTTP and in-process")
+    b.add_argument("--steps", type=int, default=500)
+    b.add_argument("--json", action="store_true")
+    b.set_defaults(func=_bench_plan)
+
+
+def _serve(args: argparse.Namespace) -> int:
+    import uvicorn
+    from pydantic import ValidationError
+
+    from services.common.settings import Settings
+    from services.planner.app import create_app
+
+    overrides: dict[str, Any] = {}
+    if args.host:
+        overrides["host"] = args.host
+    if args.port is not None:
+        overrides["port"] = args.port
+    if args.queue:
+        overrides["executor"] = "redis"
+        overrides["redis_url"] = args.queue
+    if args.workers is not None:
+        overrides["local_workers"] = args.workers
+    try:
+        settings = Settings(**overrides)
+    except ValidationError as exc:
+        print(f"foresight: bad settings: {exc}", file=os.sys.stderr)  # type: ignore[attr-defined]
+        return 2
+    uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="warning")
+    return 0
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from services.cli.demo import run_demo
+
+    return run_demo(args.out, scene=args.scene, seed=args.seed, method=args.method, port=args.port)
+
+
+def _bench_plan(args: argparse.Namespace) -> int:
+    from loadtest.plan_bench import run_plan_bench
+
+    return run_plan_bench(steps=args.steps, as_json=args.json)

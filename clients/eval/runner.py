@@ -1,0 +1,376 @@
+"""Run one evaluation episode in-process (or against a planner over HTTP).
+
+The loop is the closed-loop agent's: observe the simulator, ask the planner for an action, step
+the simulator, until the agent's centre is within 0.5 m (x, z) of ANY instance of the target type
+or 100 steps have passed. A collision is a MoveAhead that fails (lastActionSuccess False).
+
+Everything but the timings is a function of (method config, episode, seed): the controller's
+seed is `seed`, the planner's request seed at step t is `seed * 1000 + t`.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import math
+import os
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from clients.eval.failures import classify
+from clients.eval.metrics import spl as spl_of
+from services.common.schemas.base import HistoryStep
+from services.common.schemas.plan import Method, PlanRequest, PlanResponse, Weights
+from services.sim.episodes import Episode, build_episodes, read_jsonl, write_jsonl
+from services.sim.paths import SUCCESS_RADIUS_M, geodesic_field
+from services.sim.scenes import load_layout
+
+MAX_STEPS = 100
+HISTORY_KEEP = 50
+FALSE_BELIEF_M = 1.0  # a believed target farther than this from every real instance is false
+
+SPLITS = {"val": "validation", "validation": "validation", "test": "test"}
+
+
+@dataclass(frozen=True)
+class MethodConfig:
+    """One row of a table: a planning method with its K, H and weights."""
+
+    name: str
+    method: str = "counterfactual"
+    k: int = 10
+    h: int = 5
+    w_collision: float = 1.5
+    w_goal: float = 1.0
+    w_likelihood: float = 0.3
+    w_exploration: float = 0.1
+    temperature: float | None = None
+
+    @property
+    def weights(self) -> Weights:
+        return Weights(
+            collision=self.w_collision,
+            goal=self.w_goal,
+            likelihood=self.w_likelihood,
+            exploration=self.w_exploration,
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+@dataclass
+class EpisodeResult:
+    method: str  # MethodConfig.name
+    episode_id: str
+    seed: int
+    success: bool
+    collisions: int
+    safe: bool
+    steps: int
+    path_length_m: float
+    shortest_path_m: float
+    spl: float
+    plan_ms: float  # mean planning time per step (a timing: not deterministic)
+    stage_ms: dict[str, float]  # mean perceive/propose/simulate/score/total ms per step
+    failure: str | None  # None for a success
+    diagnostics: dict[str, Any] = field(default_factory=dict)
+    split: str = ""
+
+    @property
+    def key(self) -> tuple[str, str, int]:
+        return (self.method, self.episode_id, self.seed)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> EpisodeResult:
+        return cls(**d)
+
+    def deterministic_view(self) -> dict[str, Any]:
+        """Everything except the timings, for determinism comparisons."""
+        d = self.to_dict()
+        d.pop("plan_ms")
+        d.pop("stage_ms")
+        return d
+
+
+# --- episodes ---------------------------------------------------------------------------------
+
+
+def _cache_path(seed: int) -> Path:
+    root = os.environ.get("FORESIGHT_CACHE") or os.path.join(
+        os.path.expanduser("~"), ".cache", "foresight"
+    )
+    return Path(root) / f"episodes-{seed}.jsonl"
+
+
+def load_episodes(
+    split: str = "test", limit: int | None = None, path: str | Path | None = None, seed: int = 0
+) -> list[Episode]:
+    """The evaluation episodes of a split, built once and cached as JSONL (building takes ~30 s)."""
+    if split not in SPLITS:
+        raise ValueError(f"unknown split {split!r}; valid: val, test")
+    if path is not None:
+        episodes = read_jsonl(path)
+    else:
+        cache = _cache_path(seed)
+        try:
+            episodes = read_jsonl(cache)
+        except (OSError, ValueError, KeyError, TypeError):
+            episodes = build_episodes(seed)
+            try:
+                cache.parent.mkdir(parents=True, exist_ok=True)
+                tmp = cache.with_suffix(f".tmp{os.getpid()}")
+                write_jsonl(tmp, episodes)
+                os.replace(tmp, cache)
+            except OSError:
+                pass
+    chosen = [e for e in episodes if e.split == SPLITS[split]]
+    if limit is not None:
+        chosen = _spread(chosen, limit)
+    return chosen
+
+
+def _spread(episodes: Sequence[Episode], n: int) -> list[Episode]:
+    """n episodes spread evenly over the list (so a subset covers several scenes)."""
+    if n >= len(episodes):
+        return list(episodes)
+    idx = np.linspace(0, len(episodes) - 1, n).round().astype(int)
+    return [episodes[i] for i in sorted(set(idx.tolist()))]
+
+
+# --- planners ---------------------------------------------------------------------------------
+
+
+class InProcessPlanner:
+    """The embedded planning core with inline rollouts (one per worker process)."""
+
+    def __init__(self) -> None:
+        from services.planner.core import embedded_planner
+        from services.planner.executors.local import LocalExecutor
+
+        self._planner = embedded_planner(LocalExecutor(workers=0))
+
+    def plan(self, request: PlanRequest) -> PlanResponse:
+        return asyncio.run(self._planner.plan(request))
+
+
+class HttpPlanner:
+    """A running planner service: POST URL/plan with the same PlanRequest JSON."""
+
+    def __init__(self, url: str, timeout_s: float = 60.0) -> None:
+        import httpx
+
+        self._url = url.rstrip("/") + "/plan"
+        self._client = httpx.Client(timeout=timeout_s)
+
+    def plan(self, request: PlanRequest) -> PlanResponse:
+        body = request.model_dump(mode="json", by_alias=True, exclude_none=True)
+        resp = self._client.post(self._url, json=body)
+        resp.raise_for_status()
+        return PlanResponse.model_validate(resp.json())
+
+
+_PLANNERS: dict[str | None, Any] = {}
+
+
+def get_planner(planner_url: str | None = None) -> Any:
+    if planner_url not in _PLANNERS:
+        _PLANNERS[planner_url] = HttpPlanner(planner_url) if planner_url else InProcessPlanner()
+    return _PLANNERS[planner_url]
+
+
+# --- the episode loop ---------------------------------------------------------------------------
+
+
+def _xz(agent: dict[str, Any]) -> tuple[float, float]:
+    return float(agent["position"]["x"]), float(agent["position"]["z"])
+
+
+def _pose(agent: dict[str, Any]) -> dict[str, Any]:
+    return {
+        "position": dict(agent["position"]),
+        "rotation": float(agent["rotation"]["y"]) % 360.0,
+        "horizon": float(agent["cameraHorizon"]),
+    }
+
+
+def run_episode(
+    config: MethodConfig,
+    episode: Episode,
+    seed: int,
+    planner: Any | None = None,
+    max_steps: int = MAX_STEPS,
+) -> EpisodeResult:
+    from services.sim.controller import Controller
+
+    if planner is None:
+        planner = get_planner(None)
+    ctrl = Controller(
+        scene=episode.scene,
+        placementSeed=episode.placement_seed,
+        renderImage=False,
+        actuationNoise=True,
+        seed=seed,
+        agentPose={
+            "x": episode.start_x,
+            "z": episode.start_z,
+            "rotation": episode.start_heading,
+            "horizon": episode.start_horizon,
+        },
+    )
+    event = ctrl.last_event
+    targets = [
+        (float(o["position"]["x"]), float(o["position"]["z"]))
+        for o in event.metadata["objects"]
+        if o["objectType"] == episode.target_type
+    ]
+    if not targets:
+        targets = [(episode.target_position[0], episode.target_position[2])]
+    layout = load_layout(episode.scene)
+    fields = [geodesic_field(layout, t, success_radius=SUCCESS_RADIUS_M) for t in targets]
+
+    def geodesic(xz: tuple[float, float]) -> float:
+        p = np.asarray(xz, dtype=np.float64).reshape(1, 2)
+        return float(min(f.at(p)[0] for f in fields))
+
+    def reached(xz: tuple[float, float]) -> bool:
+        return any(math.hypot(xz[0] - tx, xz[1] - tz) <= SUCCESS_RADIUS_M for tx, tz in targets)
+
+    start_xz = (episode.start_x, episode.start_z)
+    shortest = geodesic(start_xz)
+
+    agent = event.metadata["agent"]
+    memory: list[Any] = []
+    history: list[HistoryStep] = []
+    stage_sum = {k: 0.0 for k in ("perceive_ms", "propose_ms", "simulate_ms", "score_ms")}
+    stage_sum["total_ms"] = 0.0
+    path_len = 0.0
+    collisions = 0
+    steps = 0
+    success = reached(_xz(agent))
+    # diagnostics for the failure rules
+    actions: list[str] = []
+    failed_moves: list[bool] = []
+    poses: list[tuple[int, int, int]] = []
+    geo_trace: list[float] = [shortest]
+    believed_ever = False
+    false_belief = False
+    mismatches = 0
+    degraded: set[str] = set()
+
+    while not success and steps < max_steps:
+        pose = _pose(agent)
+        request = PlanRequest(
+            episode_id=episode.episode_id,
+            scene={"name": episode.scene, "placement_seed": episode.placement_seed},
+            goal={"type": "navigate", "object_type": episode.target_type},
+            state={
+                "position": pose["position"],
+                "rotation": pose["rotation"],
+                "horizon": pose["horizon"],
+                "held_object": None,
+            },
+            memory=memory,
+            history=history[-HISTORY_KEEP:],
+            method=Method(config.method),
+            K=config.k,
+            H=config.h,
+            weights=config.weights,
+            temperature=config.temperature,
+            seed=seed * 1000 + steps,
+        )
+        resp = planner.plan(request)
+        t = resp.timing
+        for k in stage_sum:
+            stage_sum[k] += float(getattr(t, k))
+        degraded.update(resp.degraded)
+        memory = list(resp.belief)
+        for b in resp.belief:
+            if b.object_type == episode.target_type:
+                believed_ever = True
+                if min(math.hypot(b.position.x - tx, b.position.z - tz) for tx, tz in targets) > (
+                    FALSE_BELIEF_M
+                ):
+                    false_belief = True
+        action = str(resp.action.value if hasattr(resp.action, "value") else resp.action)
+        predicted_collision = None
+        if 0 <= resp.chosen < len(resp.candidates):
+            outcome = resp.candidates[resp.chosen].outcome
+            if outcome is not None:
+                predicted_collision = outcome.collisions > 0
+
+        history.append(
+            HistoryStep(
+                position=pose["position"], rotation=pose["rotation"], action=resp.action
+            )
+        )
+        before = _xz(agent)
+        event = ctrl.step(action=action)
+        steps += 1
+        agent = event.metadata["agent"]
+        after = _xz(agent)
+        path_len += math.hypot(after[0] - before[0], after[1] - before[1])
+        failed_move = action == "MoveAhead" and not event.metadata["lastActionSuccess"]
+        if failed_move:
+            collisions += 1
+            if predicted_collision is False:
+                mismatches += 1
+        actions.append(action)
+        failed_moves.append(failed_move)
+        poses.append(
+            (
+                math.floor(after[0] / 0.25),
+                math.floor(after[1] / 0.25),
+                int(round(float(agent["rotation"]["y"]) / 15.0)) % 24,
+            )
+        )
+        geo_trace.append(geodesic(after))
+        success = reached(after)
+
+    diag = {
+        "failed_moves_last10": int(sum(failed_moves[-10:])),
+        "max_pose_visits": int(max(_counts(poses).values(), default=0)),
+        "min_geodesic_m": float(min(geo_trace)),
+        "horizon_m": float(config.h * 0.25),
+        "target_believed": believed_ever,
+        "false_belief": false_belief,
+        "sim_mismatches": mismatches,
+        "degraded": sorted(degraded),
+    }
+    n = max(steps, 1)
+    stage = {k: round(v / n, 3) for k, v in stage_sum.items()}
+    return EpisodeResult(
+        method=config.name,
+        episode_id=episode.episode_id,
+        seed=seed,
+        success=bool(success),
+        collisions=collisions,
+        safe=collisions == 0,
+        steps=steps,
+        path_length_m=round(path_len, 6),
+        shortest_path_m=round(shortest, 6),
+        spl=round(spl_of(success, shortest, path_len), 6),
+        plan_ms=stage["total_ms"],
+        stage_ms=stage,
+        failure=None if success else classify(diag),
+        diagnostics=diag,
+        split=episode.split,
+    )
+
+
+def _counts(items: Sequence[Any]) -> dict[Any, int]:
+    out: dict[Any, int] = {}
+    for it in items:
+        out[it] = out.get(it, 0) + 1
+    return out
+
+
+def result_line(result: EpisodeResult) -> str:
+    return json.dumps(result.to_dict(), sort_keys=True)

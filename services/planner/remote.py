@@ -76,11 +76,28 @@ class InferenceClient:
             await self.client.aclose()
 
 
-class HttpProposer:
-    name = "http"
+class _Remote:
+    def __init__(
+        self,
+        base_url: str | InferenceClient,
+        timeout_s: float = 5.0,
+        client: httpx.AsyncClient | None = None,
+        backend: str | None = None,
+    ) -> None:
+        self.client = (
+            base_url
+            if isinstance(base_url, InferenceClient)
+            else InferenceClient(base_url, timeout_s, client=client, backend=backend)
+        )
 
-    def __init__(self, client: InferenceClient) -> None:
-        self.client = client
+    async def aclose(self) -> None:
+        await self.client.aclose()
+
+
+class HttpProposer(_Remote):
+    """Proposer over POST /v1/propose: `HttpProposer(url, timeout_s=...)`."""
+
+    name = "http"
 
     async def propose(self, request: ProposeRequest) -> ProposeResponse:
         resp = await self.client.post("/v1/propose", request, ProposeResponse)
@@ -91,11 +108,10 @@ class HttpProposer:
         return resp
 
 
-class HttpDetector:
-    name = "http"
+class HttpDetector(_Remote):
+    """Detector over POST /v1/detect: `HttpDetector(url, timeout_s=...)`."""
 
-    def __init__(self, client: InferenceClient) -> None:
-        self.client = client
+    name = "http"
 
     async def detect(self, request: DetectRequest) -> DetectResponse:
         return await self.client.post("/v1/detect", request, DetectResponse)

@@ -17,7 +17,7 @@ import logging
 import os
 import shutil
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any, Final
 
 import numpy as np
@@ -84,6 +84,23 @@ class ThorBackend:
         self._controller: Any = None
         self._scene: str | None = None
         self.embedded = False
+
+    @classmethod
+    def from_options(cls, options: Mapping[str, str]) -> ThorBackend:
+        """The worker registry's factory: FORESIGHT_THOR_* settings, overridable per worker."""
+        unknown = set(options) - {"executable", "platform"}
+        if unknown:
+            raise ValueError(f"unknown option(s) for the ai2thor backend: {sorted(unknown)}")
+        settings = Settings()
+        update = {
+            k: v
+            for k, v in (
+                ("thor_executable", options.get("executable")),
+                ("thor_platform", options.get("platform")),
+            )
+            if v is not None
+        }
+        return cls(settings.model_copy(update=update))
 
     # --- controller lifecycle ------------------------------------------------------------
     def _open(self, scene: str) -> Any:

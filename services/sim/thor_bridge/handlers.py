@@ -14,12 +14,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Final
 
-import numpy as np
-
 from services.sim.controller import Controller
 from services.sim.event import Event
 from services.sim.layouts import ALL_SCENES
-from services.sim.physics import wrap_degrees
 from services.sim.scene import PlacedObject, Scene
 from services.sim.simulate import BELIEVED_OBJECT_SIZE
 from services.sim.thor_bridge import envelope as env
@@ -324,7 +321,8 @@ class Session:
         except (AttributeError, KeyError, TypeError, ValueError) as exc:
             raise ActionError(env.INVALID_ARGUMENT, f"{name}: bad pose argument ({exc})") from None
         w.state.xz[:] = (x, z)
-        w.state.heading[:] = wrap_degrees(np.array([heading]))
+        # Exactly as given (mod 360), as the embedded rollouts take a belief's rotation.
+        w.state.heading[:] = heading % 360.0
         w.state.horizon[:] = horizon
         return self.current(name)
 

@@ -11,6 +11,7 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Protocol
 
 from services.common.schemas.rollout import Belief, CandidateSpec, Trajectory
+from services.sim.backends.thor_backend import ThorBackend
 from services.sim.simulate import RolloutSimulator
 
 
@@ -68,6 +69,7 @@ class EmbeddedBackend:
 # that listing names stays cheap.
 BACKENDS: Mapping[str, BackendFactory] = {
     "embedded": EmbeddedBackend.from_options,
+    "ai2thor": ThorBackend.from_options,
 }
 
 

@@ -1,0 +1,68 @@
+"""Redis URLs: passwords and rediss:// reach the client; no password reaches a message."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+from queue_helpers import RedisServer, make_belief, make_candidates
+from redis.asyncio.connection import SSLConnection
+
+from services.common.settings import Settings
+from services.planner.executors.base import ExecutorUnavailable
+from services.planner.executors.redis_executor import RedisExecutor
+from services.rollout_queue.connection import connect, redact_url
+
+
+def test_redact_url() -> None:
+    assert redact_url("redis://:s3cret@h:6380/1") == "redis://:***@h:6380/1"
+    assert redact_url("rediss://user:s3cret@h/0") == "rediss://user:***@h/0"
+    assert redact_url("redis://h:6379/0") == "redis://h:6379/0"
+
+
+async def test_rediss_url_with_user_and_password() -> None:
+    client = connect("rediss://alice:s3cret@cache.example:6380/2")
+    try:
+        pool = client.connection_pool
+        assert pool.connection_class is SSLConnection
+        kw = pool.connection_kwargs
+        assert (kw["username"], kw["password"], kw["host"], kw["port"], kw["db"]) == (
+            "alice",
+            "s3cret",
+            "cache.example",
+            6380,
+            2,
+        )
+    finally:
+        await client.aclose()
+
+
+def test_settings_reject_other_schemes() -> None:
+    with pytest.raises(ValueError, match="redis_url"):
+        Settings(redis_url="http://127.0.0.1:6379")
+
+
+async def test_password_protected_redis(keys_prefix: str = "pw") -> None:
+    server = RedisServer(password="s3cret")
+    server.start()
+    try:
+        good = RedisExecutor.from_settings(Settings(executor="redis", redis_url=server.url))
+        try:
+            status = await good.status()
+            assert status["redis_ok"] is True and "s3cret" not in str(status)
+        finally:
+            await good.aclose()
+        bad_url = f"redis://:wrong@127.0.0.1:{server.port}/0"
+        bad = RedisExecutor.from_settings(Settings(executor="redis", redis_url=bad_url))
+        try:
+            t0 = time.perf_counter()
+            with pytest.raises(ExecutorUnavailable) as err:
+                await bad.run(make_belief(), make_candidates(2), 1, time.time() * 1000 + 1000)
+            assert time.perf_counter() - t0 < 1.0
+            assert "wrong" not in str(err.value) and "***" in str(err.value)
+            status = await bad.status()
+            assert status["ready"] is False and "wrong" not in str(status)
+        finally:
+            await bad.aclose()
+    finally:
+        server.stop()

@@ -1,0 +1,172 @@
+"""Orchestration: run a suite over episodes x seeds in local processes, resumably.
+
+Each finished episode is appended at once as one JSON line to DIR/results.jsonl; a rerun reads
+that file and skips every (method, episode, seed) key already in it. Then the report, plots and
+statistics are written from the whole file.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+from collections.abc import Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from clients.eval.runner import EpisodeResult, MethodConfig, load_episodes, run_episode
+from clients.eval.suites import Suite, get_suite, shrink
+from services.sim.episodes import Episode
+
+DEFAULT_SEEDS = (42, 123, 256)
+QUICK_EPISODES = 4
+RESULTS = "results.jsonl"
+
+
+@dataclass
+class RunSummary:
+    out_dir: Path
+    results: list[dict[str, Any]]
+    computed: int  # episodes run this time (0 on a fully resumed rerun)
+    skipped: int
+    elapsed_s: float
+    report_path: Path | None
+
+
+def read_results(path: Path) -> list[dict[str, Any]]:
+    out: list[dict[str, Any]] = []
+    if not path.exists():
+        return out
+    with path.open() as fh:
+        for line in fh:
+            line = line.strip()
+            if not line:
+                continue
+            try:
+                out.append(json.loads(line))
+            except json.JSONDecodeError:
+                continue  # a line cut short by an interrupted run: it is recomputed
+    return out
+
+
+def _key(d: dict[str, Any]) -> tuple[str, str, int]:
+    return (d["method"], d["episode_id"], int(d["seed"]))
+
+
+def _work(cfg: dict[str, Any], ep: dict[str, Any], seed: int, url: str | None) -> dict[str, Any]:
+    from clients.eval.runner import get_planner
+
+    result = run_episode(MethodConfig(**cfg), Episode.from_dict(ep), seed, get_planner(url))
+    return result.to_dict()
+
+
+def run_tasks(
+    configs: Sequence[MethodConfig],
+    episodes: Sequence[Episode],
+    seeds: Sequence[int],
+    out_dir: str | Path,
+    workers: int = 2,
+    planner_url: str | None = None,
+    progress: bool = True,
+) -> tuple[list[dict[str, Any]], int, int]:
+    """Run every (config, episode, seed) not already in DIR/results.jsonl; return all results."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / RESULTS
+    done = {_key(d) for d in read_results(path)}
+    tasks = [
+        (c, e, s)
+        for s in seeds
+        for e in episodes
+        for c in configs
+        if (c.name, e.episode_id, int(s)) not in done
+    ]
+    skipped = len(configs) * len(episodes) * len(seeds) - len(tasks)
+    bar = tqdm(total=len(tasks), desc="eval", unit="ep", file=sys.stderr, disable=not progress)
+    with path.open("a") as fh:
+
+        def record(d: dict[str, Any]) -> None:
+            fh.write(json.dumps(d, sort_keys=True) + "\n")
+            fh.flush()
+            os.fsync(fh.fileno())
+            bar.update(1)
+
+        if workers <= 1:
+            for c, e, s in tasks:
+                record(_work(c.to_dict(), e.to_dict(), int(s), planner_url))
+        else:
+            with ProcessPoolExecutor(max_workers=workers) as pool:
+                pending: set[Future[dict[str, Any]]] = {
+                    pool.submit(_work, c.to_dict(), e.to_dict(), int(s), planner_url)
+                    for c, e, s in tasks
+                }
+                while pending:
+                    finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                    for f in finished:
+                        record(f.result())
+    bar.close()
+    wanted = {(c.name, e.episode_id, int(s)) for c in configs for e in episodes for s in seeds}
+    results = [d for d in read_results(path) if _key(d) in wanted]
+    # one line per key (a duplicate from an interrupted write keeps the first)
+    seen: set[tuple[str, str, int]] = set()
+    unique = []
+    for d in results:
+        if _key(d) not in seen:
+            seen.add(_key(d))
+            unique.append(d)
+    return unique, len(tasks), skipped
+
+
+def run_suite(
+    suite: str | Suite,
+    split: str | None = None,
+    seeds: Sequence[int] = DEFAULT_SEEDS,
+    out_dir: str | Path = "eval-out",
+    quick: bool = False,
+    workers: int = 2,
+    episodes: int | None = None,
+    planner_url: str | None = None,
+    episodes_path: str | Path | None = None,
+    cap_k: int | None = None,
+    cap_h: int | None = None,
+    progress: bool = True,
+    write_report: bool = True,
+    command: str | None = None,
+) -> RunSummary:
+    t0 = time.perf_counter()
+    s = get_suite(suite) if isinstance(suite, str) else suite
+    if cap_k is not None or cap_h is not None:
+        s = shrink(s, cap_k or 10**6, cap_h or 10**6)
+    split = split or s.default_split
+    if quick:
+        seeds = tuple(seeds)[:1]
+        episodes = episodes or QUICK_EPISODES
+    eps = load_episodes(split, limit=episodes, path=episodes_path)
+    results, computed, skipped = run_tasks(
+        s.configs, eps, seeds, out_dir, workers=workers, planner_url=planner_url, progress=progress
+    )
+    elapsed = time.perf_counter() - t0
+    report_path = None
+    if write_report:
+        from clients.eval.report import write_report as _write
+
+        report_path = _write(
+            s, results, eps, Path(out_dir), split=split, seeds=list(seeds),
+            elapsed_s=elapsed, command=command,
+        )  # fmt: skip
+    return RunSummary(Path(out_dir), results, computed, skipped, elapsed, report_path)
+
+
+def by_method(results: Sequence[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:
+    out: dict[str, list[dict[str, Any]]] = {}
+    for r in results:
+        out.setdefault(r["method"], []).append(r)
+    return out
+
+
+__all__ = ["EpisodeResult", "RunSummary", "by_method", "read_results", "run_suite", "run_tasks"]

@@ -1,0 +1,221 @@
+"""The markdown report: the paper's layout, with the paper's number beside ours in every cell."""
+
+from __future__ import annotations
+
+import math
+import platform
+import shlex
+import sys
+from collections.abc import Sequence
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+from clients.eval.failures import CATEGORIES, breakdown
+from clients.eval.metrics import LABELS, aggregate, stage_breakdown
+from clients.eval.plots import bar_chart, ksweep_plot
+from clients.eval.stats import compare
+from clients.eval.suites import PAPER_KSWEEP_SUCCESS, Suite
+from services.sim.episodes import PAPER_STATS, Episode, episode_stats
+
+TABLE_METRICS = ("success", "collisions", "safe", "steps", "spl")
+_FMT = {"success": "{:.1f}", "collisions": "{:.1f}", "safe": "{:.1f}", "steps": "{:.1f}", "spl": "{:.2f}"}  # fmt: skip
+PACKAGES = ("foresight", "numpy", "scipy", "matplotlib", "pydantic", "tqdm", "httpx")
+
+
+def _num(fmt: str, v: float) -> str:
+    return "n/a" if v is None or math.isnan(v) else fmt.format(v)
+
+
+def cell(metric: str, ours: tuple[float, float], paper: tuple[float, float] | None) -> str:
+    """'61.3(2.0) (paper 75.3(1.8))': ours mean(std across seeds), then the paper's."""
+    f = _FMT.get(metric, "{:.2f}")
+    s = f"{_num(f, ours[0])}({_num(f, ours[1])})"
+    if paper is not None:
+        pm, ps = paper
+        ptxt = _num(f, pm) if math.isnan(ps) else f"{_num(f, pm)}({_num(f, ps)})"
+        s += f" (paper {ptxt})"
+    return s
+
+
+def versions() -> dict[str, str]:
+    out = {"python": platform.python_version(), "platform": platform.platform()}
+    for p in PACKAGES:
+        try:
+            out[p] = metadata.version(p)
+        except metadata.PackageNotFoundError:
+            out[p] = "not installed"
+    return out
+
+
+def render(
+    suite: Suite,
+    results: Sequence[dict[str, Any]],
+    episodes: Sequence[Episode],
+    split: str,
+    seeds: Sequence[int],
+    elapsed_s: float | None = None,
+    command: str | None = None,
+    plots: Sequence[str] = (),
+) -> str:
+    groups: dict[str, list[dict[str, Any]]] = {c.name: [] for c in suite.configs}
+    for r in results:
+        groups.setdefault(r["method"], []).append(r)
+    aggs = {name: aggregate(rows) for name, rows in groups.items() if rows}
+    lines = [f"# Evaluation report: {suite.name}", ""]
+    lines.append(
+        f"{len(episodes)} {split} episodes x {len(seeds)} seed(s) ({', '.join(map(str, seeds))}); "
+        f"cells are mean(std across seeds) with the paper's number beside ours. "
+        f"The paper averages 150 test episodes x 3 seeds on AI2-THOR with LLaVA-13B; we run the "
+        f"embedded simulator with the heuristic proposer and the oracle detector, so differences "
+        f"from the paper are findings, not failures."
+    )
+    lines.append("")
+    head = ["Method", *[LABELS[m] for m in TABLE_METRICS], "ms/step"]
+    lines.append("| " + " | ".join(head) + " |")
+    lines.append("|" + "---|" * len(head))
+    for c in suite.configs:
+        if c.name not in aggs:
+            continue
+        a = aggs[c.name]
+        paper = suite.paper.get(c.name, {})
+        row = [c.name] + [cell(m, a[m], paper.get(m)) for m in TABLE_METRICS]
+        row.append(_num("{:.1f}", a["plan_ms"][0]))
+        lines.append("| " + " | ".join(row) + " |")
+    lines.append("")
+    # differences stated plainly
+    ref = aggs.get(suite.reference)
+    if suite.paper:
+        lines.append("## Where we differ from the paper")
+        lines.append("")
+        for c in suite.configs:
+            if c.name not in aggs or c.name not in suite.paper:
+                continue
+            ours = aggs[c.name]["success"][0]
+            pm = suite.paper[c.name].get("success", (float("nan"), 0))[0]
+            if not math.isnan(ours) and not math.isnan(pm):
+                lines.append(
+                    f"- {c.name}: success {ours:.1f}% vs the paper's {pm:.1f}% "
+                    f"({ours - pm:+.1f} points)."
+                )
+        lines.append("")
+    # statistics
+    tests = compare(groups, suite.reference) if ref is not None else []
+    if tests:
+        lines += [
+            f"## Paired t-tests vs {suite.reference}",
+            "",
+            "scipy.stats.ttest_rel over the same (episode, seed) pairs; p Bonferroni-corrected "
+            f"over all {len(tests)} comparisons.",
+            "",
+            "| Method | Metric | n | t | p (adjusted) |",
+            "|---|---|---|---|---|",
+        ]
+        for t in tests:
+            lines.append(
+                f"| {t.method} | {t.metric} | {t.n} | {_num('{:.2f}', t.t)} | "
+                f"{_num('{:.3g}', t.p_adjusted)} |"
+            )
+        lines += ["", "Paper: Ours(K=10) vs Greedy, success t = 3.42, collisions t = 4.18, "
+                  "all p < 0.01.", ""]  # fmt: skip
+    # timing breakdown
+    lines += [
+        "## Planning time per step (ms, mean over episodes)",
+        "",
+        "| Method | perceive | propose | simulate | score | total |",
+        "|---|---|---|---|---|---|",
+    ]
+    for c in suite.configs:
+        if c.name in groups and groups[c.name]:
+            b = stage_breakdown(groups[c.name])
+            lines.append(
+                f"| {c.name} | " + " | ".join(_num("{:.2f}", b[k]) for k in
+                ("perceive_ms", "propose_ms", "simulate_ms", "score_ms", "total_ms")) + " |"
+            )  # fmt: skip
+    lines += ["", "Paper (K=10, A6000): 3.32 s per step (LLM 0.88 s, simulation 2.3 s).", ""]
+    # failures
+    lines += [
+        "## Failure categories (rules in clients/eval/failures.py)",
+        "",
+        "| Method | failures | " + " | ".join(CATEGORIES) + " |",
+        "|---|---|" + "---|" * len(CATEGORIES),
+    ]
+    for c in suite.configs:
+        rows = groups.get(c.name) or []
+        if rows:
+            b = breakdown(rows)
+            n = sum(b.values())
+            lines.append(f"| {c.name} | {n} | " + " | ".join(str(b[k]) for k in CATEGORIES) + " |")
+    lines += [
+        "",
+        "Paper: of 37 failures with K=10, 40.5% simulation mismatch, 27.0% insufficient horizon, "
+        "18.9% perception, 13.5% heuristic limits; greedy's 49: 44.9% collision deadlock, "
+        "30.6% loops.",
+        "",
+    ]
+    # episode statistics
+    st = episode_stats(list(episodes)) if episodes else None
+    if st is not None:
+        lines += [
+            "## Episode statistics",
+            "",
+            "| Statistic | ours | paper |",
+            "|---|---|---|",
+        ]
+        for key, label in (
+            ("optimal_actions", "optimal length (steps)"),
+            ("obstacles", "obstacles"),
+            ("target_distance_m", "target distance (m)"),
+        ):
+            pm, ps = PAPER_STATS[key]
+            o = st[key]
+            lines.append(f"| {label} | {o['mean']:.1f} ± {o['std']:.1f} | {pm:.1f} ± {ps:.1f} |")
+        lines.append("")
+    for p in plots:
+        lines.append(f"![{Path(p).stem}]({Path(p).name})")
+    lines += ["", "## Provenance", ""]
+    cmd = command or " ".join(shlex.quote(a) for a in sys.argv)
+    lines.append(f"Command: `{cmd}`")
+    if elapsed_s is not None:
+        lines.append(f"Wall time: {elapsed_s:.1f} s")
+    lines.append("")
+    for k, v in versions().items():
+        lines.append(f"- {k}: {v}")
+    lines.append("")
+    return "\n".join(lines)
+
+
+def write_report(
+    suite: Suite,
+    results: Sequence[dict[str, Any]],
+    episodes: Sequence[Episode],
+    out_dir: Path,
+    split: str,
+    seeds: Sequence[int],
+    elapsed_s: float | None = None,
+    command: str | None = None,
+) -> Path:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    groups: dict[str, list[dict[str, Any]]] = {}
+    for r in results:
+        groups.setdefault(r["method"], []).append(r)
+    names = [c.name for c in suite.configs if groups.get(c.name)]
+    aggs = {n: aggregate(groups[n]) for n in names}
+    plots: list[str] = []
+    if names:
+        for metric, label in (("success", "success (%)"), ("collisions", "collisions / episode"),
+                              ("spl", "SPL")):  # fmt: skip
+            p = out_dir / f"{suite.name}-{metric}.png"
+            paper = [suite.paper.get(n, {}).get(metric, (None, None))[0] for n in names]
+            bar_chart(p, names, [aggs[n][metric] for n in names], paper, label, suite.name)
+            plots.append(str(p))
+    if suite.name == "ksweep" and names:
+        ks = [c.k for c in suite.configs if c.name in aggs]
+        p = out_dir / "ksweep.png"
+        ksweep_plot(p, ks, [aggs[n]["success"] for n in names],
+                    [aggs[n]["plan_ms"][0] for n in names], PAPER_KSWEEP_SUCCESS)  # fmt: skip
+        plots.append(str(p))
+    text = render(suite, results, episodes, split, seeds, elapsed_s, command, plots)
+    path = out_dir / "report.md"
+    path.write_text(text)
+    return path

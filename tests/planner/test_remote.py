@@ -1,0 +1,226 @@
+"""HttpProposer / HttpDetector against the real inference app, and a full episode over HTTP."""
+
+from __future__ import annotations
+
+import asyncio
+import socket
+import threading
+import time
+from collections.abc import AsyncIterator, Iterator
+from typing import Any
+
+import httpx
+import pytest
+import uvicorn
+
+from services.common.schemas.inference import DetectRequest, ProposeRequest
+from services.common.settings import Settings
+from services.inference.app import create_app as create_inference_app
+from services.inference.inprocess import BASE_URL, running
+from services.planner.remote import HttpDetector, HttpProposer, RemoteRequestError
+from services.policies.protocols import BackendUnavailable
+
+
+def _propose(**kw: Any) -> ProposeRequest:
+    body: dict[str, Any] = {
+        "state": {"position": {"x": 0.0, "z": 0.0}},
+        "goal": {"object_type": "Apple"},
+        "k": 6,
+        "h": 4,
+    }
+    body.update(kw)
+    return ProposeRequest.model_validate(body)
+
+
+@pytest.fixture
+async def inference_http() -> AsyncIterator[httpx.AsyncClient]:
+    async with running(create_inference_app(Settings.model_validate({}))) as client:
+        yield client
+
+
+async def test_http_proposer_and_detector_against_the_app(
+    inference_http: httpx.AsyncClient,
+) -> None:
+    proposer = HttpProposer(BASE_URL, timeout_s=5.0, client=inference_http)
+    resp = await proposer.propose(_propose())
+    assert len(resp.sequences) == 6 and all(len(s.actions) == 4 for s in resp.sequences)
+    detector = HttpDetector(BASE_URL, client=inference_http)
+    dets = await detector.detect(
+        DetectRequest.model_validate(
+            {
+                "image_b64": "",
+                "scene": {"name": "FloorPlan1"},
+                "pose": {"position": {"x": 0.0, "z": 0.0}},
+            }
+        )
+    )
+    assert dets.backend == "oracle"
+
+
+async def test_4xx_is_a_request_error_not_an_outage(inference_http: httpx.AsyncClient) -> None:
+    proposer = HttpProposer(BASE_URL, client=inference_http, backend="nope")
+    with pytest.raises(RemoteRequestError) as err:
+        await proposer.propose(_propose())
+    assert err.value.status == 400
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+async def test_connection_refused_is_backend_unavailable() -> None:
+    proposer = HttpProposer(f"http://127.0.0.1:{_free_port()}", timeout_s=1.0)
+    with pytest.raises(BackendUnavailable, match="unreachable"):
+        await proposer.propose(_propose())
+    await proposer.aclose()
+
+
+@pytest.mark.parametrize("status", [500, 503])
+async def test_5xx_is_backend_unavailable(status: int) -> None:
+    transport = httpx.MockTransport(lambda req: httpx.Response(status, text="boom"))
+    async with httpx.AsyncClient(transport=transport) as client:
+        with pytest.raises(BackendUnavailable, match=str(status)):
+            await HttpProposer("http://x", client=client).propose(_propose())
+
+
+async def test_slow_service_times_out_as_backend_unavailable() -> None:
+    async def slow(request: httpx.Request) -> httpx.Response:
+        await asyncio.sleep(1.0)
+        raise httpx.ReadTimeout("slow", request=request)
+
+    async with httpx.AsyncClient(transport=httpx.MockTransport(slow)) as client:
+        with pytest.raises(BackendUnavailable, match="timed out"):
+            await HttpProposer("http://x", timeout_s=0.2, client=client).propose(_propose())
+
+
+class _Server:
+    """A real uvicorn server on a loopback port, in a thread."""
+
+    def __init__(self, app: Any) -> None:
+        self.port = _free_port()
+        config = uvicorn.Config(app, host="127.0.0.1", port=self.port, log_level="warning")
+        self.server = uvicorn.Server(config)
+        self.thread = threading.Thread(target=self.server.run, daemon=True)
+
+    @property
+    def url(self) -> str:
+        return f"http://127.0.0.1:{self.port}"
+
+    def __enter__(self) -> _Server:
+        self.thread.start()
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            try:
+                if httpx.get(f"{self.url}/readyz", timeout=1.0).status_code == 200:
+                    return self
+            except httpx.TransportError:
+                pass
+            time.sleep(0.05)
+        raise TimeoutError(f"server on {self.url} did not become ready")
+
+    def __exit__(self, *exc: object) -> None:
+        self.server.should_exit = True
+        self.thread.join(timeout=10)
+
+
+@pytest.fixture
+def servers() -> Iterator[tuple[str, str]]:
+    """Inference service + planner service (proposer and detector = http), both on loopback."""
+    from services.planner.app import create_app as create_planner_app
+
+    with _Server(create_inference_app(Settings.model_validate({}))) as inf:
+        planner_settings = Settings.model_validate(
+            {
+                "proposer": "http",
+                "detector": "http",
+                "inference_url": inf.url,
+                "local_workers": 0,
+                "inference_fallback": True,
+            }
+        )
+        with _Server(create_planner_app(planner_settings)) as planner:
+            yield inf.url, planner.url
+
+
+def _episode(planner_url: str, steps: int) -> Any:
+    from clients.agent.client import PlannerClient
+    from clients.agent.loop import run_episode
+
+    client = PlannerClient(planner_url, timeout_s=30.0)
+    return run_episode(
+        client.plan,
+        scene="FloorPlan1",
+        placement_seed=0,
+        target_type="Apple",
+        k=6,
+        h=4,
+        seed=1,
+        max_steps=steps,
+    )
+
+
+def test_full_episode_with_the_planner_using_the_inference_service(
+    servers: tuple[str, str],
+) -> None:
+    inference_url, planner_url = servers
+    run = _episode(planner_url, steps=6)
+    assert run.steps >= 1
+    assert all("proposer_fallback" not in s.degraded for s in run.log)
+    metrics = httpx.get(f"{inference_url}/metrics").text
+    served = [
+        line
+        for line in metrics.splitlines()
+        if line.startswith("foresight_inference_requests_total{")
+        and 'route="propose"' in line
+        and 'status="200"' in line
+    ]
+    assert served and float(served[0].rsplit(" ", 1)[1]) >= run.steps
+
+
+def test_planner_falls_back_and_flags_degraded_when_inference_is_down() -> None:
+    from services.planner.app import create_app as create_planner_app
+
+    settings = Settings.model_validate(
+        {
+            "proposer": "http",
+            "inference_url": f"http://127.0.0.1:{_free_port()}",
+            "inference_timeout_s": 0.5,
+            "local_workers": 0,
+            "inference_fallback": True,
+        }
+    )
+    with _Server(create_planner_app(settings)) as planner:
+        run = _episode(planner.url, steps=2)
+    assert run.log and all("proposer_fallback" in s.degraded for s in run.log)
+
+
+@pytest.mark.inference
+def test_full_episode_with_the_tiny_llava_and_detr_over_http(tmp_path: Any) -> None:
+    pytest.importorskip("torch", reason="needs the inference extra (torch)")
+    pytest.importorskip("transformers", reason="needs the inference extra (transformers)")
+    import os
+
+    os.environ["HF_HUB_OFFLINE"] = "1"
+    from services.inference.tiny_models import build_tiny_models
+
+    paths = build_tiny_models(tmp_path)
+    settings = {
+        "proposer_backend": "transformers",
+        "detector_backend": "detr",
+        "llava_path": str(paths.llava),
+        "detr_path": str(paths.detr),
+        "device": "cpu",
+    }
+    with _Server(create_inference_app(Settings.model_validate(settings))) as inf:
+        from services.planner.app import create_app as create_planner_app
+
+        planner_settings = Settings.model_validate(
+            {"proposer": "http", "inference_url": inf.url, "local_workers": 0}
+        )
+        with _Server(create_planner_app(planner_settings)) as planner:
+            run = _episode(planner.url, steps=3)
+        models = httpx.get(f"{inf.url}/v1/models").json()
+    assert run.steps == 3 and all(not s.degraded for s in run.log)
+    assert run.last_response.candidates and models["default_proposer"] == "transformers"

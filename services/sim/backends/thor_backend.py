@@ -137,9 +137,10 @@ class ThorBackend:
 
         try:
             return self._rollout(belief, candidate, seed)
-        except (RestartError, TimeoutError, RuntimeError) as exc:
+        except (RestartError, TimeoutError, RuntimeError, BrokenPipeError) as exc:
             # After a crash or timeout ai2thor's server is stopped (or was restarted mid-
-            # episode): start from a fresh controller and run the candidate once more.
+            # episode); a player that died between steps shows as a broken pipe on send.
+            # Start from a fresh controller and run the candidate once more.
             log.warning("ai2thor controller failed (%s); recreating it", exc)
             self.close()
             return self._rollout(belief, candidate, seed)

@@ -1,0 +1,34 @@
+"""ai2thor's own Controller against foresight-thor: the real client, no stand-in for it."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from typing import Any
+
+import pytest
+
+pytest.importorskip("ai2thor.controller", reason="ai2thor is not installed (the thor extra)")
+
+from ai2thor.controller import Controller  # noqa: E402
+
+from services.sim.backends.thor_backend import bridge_executable  # noqa: E402
+
+
+def thor_controller(**kwargs: Any) -> Controller:
+    # ai2thor 5.0.0 puts DISPLAY=None into an external build's environment without a display.
+    display = {} if "DISPLAY" in os.environ else {"x_display": ":0"}
+    return Controller(local_executable_path=bridge_executable(), **display, **kwargs)
+
+
+@pytest.fixture(scope="module")
+def controller() -> Iterator[Controller]:
+    c = thor_controller(scene="FloorPlan1", headless=True, gridSize=0.25, rotateStepDegrees=15)
+    yield c
+    c.stop()
+
+
+@pytest.fixture
+def fresh(controller: Controller) -> Controller:
+    controller.reset("FloorPlan1")
+    return controller

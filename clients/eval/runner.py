@@ -312,7 +312,7 @@ def run_episode(
             )
         )
         before = _xz(agent)
-        event = ctrl.step(action=action)
+        event = ctrl.step(action=action, **_object_arg(action, event, ctrl, episode))
         steps += 1
         agent = event.metadata["agent"]
         after = _xz(agent)
@@ -363,6 +363,19 @@ def run_episode(
         diagnostics=diag,
         split=episode.split,
     )
+
+
+def _object_arg(action: str, event: Any, ctrl: Any, episode: Episode) -> dict[str, Any]:
+    """PickupObject aims at the nearest target instance; PutObject at the first receptacle."""
+    if action == "PickupObject":
+        objs = [o for o in event.metadata["objects"] if o["objectType"] == episode.target_type]
+        if not objs:
+            return {"objectId": episode.target_id}
+        return {"objectId": min(objs, key=lambda o: float(o.get("distance", 0.0)))["objectId"]}
+    if action == "PutObject":
+        recs = list(ctrl.scene.layout.receptacles)
+        return {"objectId": recs[0].object_id} if recs else {"objectId": episode.target_id}
+    return {}
 
 
 def _counts(items: Sequence[Any]) -> dict[Any, int]:

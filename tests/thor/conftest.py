@@ -8,27 +8,27 @@ from typing import Any
 
 import pytest
 
-pytest.importorskip("ai2thor.controller", reason="ai2thor is not installed (the thor extra)")
+from services.sim.backends.thor_backend import bridge_executable
 
-from ai2thor.controller import Controller  # noqa: E402
-
-from services.sim.backends.thor_backend import bridge_executable  # noqa: E402
+NO_AI2THOR = "ai2thor is not installed (the thor extra)"
 
 
-def thor_controller(**kwargs: Any) -> Controller:
+def thor_controller(**kwargs: Any) -> Any:
+    from ai2thor.controller import Controller
+
     # ai2thor 5.0.0 puts DISPLAY=None into an external build's environment without a display.
     display = {} if "DISPLAY" in os.environ else {"x_display": ":0"}
     return Controller(local_executable_path=bridge_executable(), **display, **kwargs)
 
 
 @pytest.fixture(scope="module")
-def controller() -> Iterator[Controller]:
+def controller() -> Iterator[Any]:
     c = thor_controller(scene="FloorPlan1", headless=True, gridSize=0.25, rotateStepDegrees=15)
     yield c
     c.stop()
 
 
 @pytest.fixture
-def fresh(controller: Controller) -> Controller:
+def fresh(controller: Any) -> Any:
     controller.reset("FloorPlan1")
     return controller

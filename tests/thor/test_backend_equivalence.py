@@ -7,6 +7,10 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
+from tests.thor.conftest import NO_AI2THOR
+
+pytest.importorskip("ai2thor.controller", reason=NO_AI2THOR)
+
 from services.common.actions import Action
 from services.common.schemas.rollout import Belief, CandidateSpec
 from services.common.settings import Settings

@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import pytest
+
+from tests.thor.conftest import NO_AI2THOR
+
+pytest.importorskip("ai2thor.controller", reason=NO_AI2THOR)
 from ai2thor.controller import Controller
 
 pytestmark = pytest.mark.thor

@@ -10,6 +10,10 @@ import tempfile
 import numpy as np
 import pytest
 
+from tests.thor.conftest import NO_AI2THOR
+
+pytest.importorskip("ai2thor.controller", reason=NO_AI2THOR)
+
 from services.sim.backends.thor_backend import bridge_executable
 from services.sim.thor_bridge.protocol import read_fields
 from tests.thor.conftest import thor_controller

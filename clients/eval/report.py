@@ -19,7 +19,7 @@ from clients.eval.suites import PAPER_KSWEEP_SUCCESS, Suite
 from services.sim.episodes import PAPER_STATS, Episode, episode_stats
 
 TABLE_METRICS = ("success", "collisions", "safe", "steps", "spl")
-_FMT = {"success": "{:.1f}", "collisions": "{:.1f}", "safe": "{:.1f}", "steps": "{:.1f}", "spl": "{:.2f}"}  # fmt: skip
+_FMT = {"success": "{:.1f}", "collisions": "{:.1f}", "safe": "{:.1f}", "steps": "{:.1f}", "spl": "{:.2f}"}  # noqa: E501  # fmt: skip
 PACKAGES = ("foresight", "numpy", "scipy", "matplotlib", "pydantic", "tqdm", "httpx")
 
 
@@ -126,7 +126,7 @@ def render(
         "|---|---|---|---|---|---|",
     ]
     for c in suite.configs:
-        if c.name in groups and groups[c.name]:
+        if groups.get(c.name):
             b = stage_breakdown(groups[c.name])
             lines.append(
                 f"| {c.name} | " + " | ".join(_num("{:.2f}", b[k]) for k in

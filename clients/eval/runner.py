@@ -307,9 +307,7 @@ def run_episode(
                 predicted_collision = outcome.collisions > 0
 
         history.append(
-            HistoryStep(
-                position=pose["position"], rotation=pose["rotation"], action=resp.action
-            )
+            HistoryStep(position=pose["position"], rotation=pose["rotation"], action=resp.action)
         )
         before = _xz(agent)
         event = ctrl.step(action=action, **_object_arg(action, event, ctrl, episode))
@@ -328,7 +326,7 @@ def run_episode(
             (
                 math.floor(after[0] / 0.25),
                 math.floor(after[1] / 0.25),
-                int(round(float(agent["rotation"]["y"]) / 15.0)) % 24,
+                round(float(agent["rotation"]["y"]) / 15.0) % 24,
             )
         )
         geo_trace.append(geodesic(after))

@@ -1,4 +1,4 @@
-"""Paired t-tests (scipy.stats.ttest_rel) over the same (episode, seed) pairs, Bonferroni-corrected."""
+"""Paired t-tests (scipy.stats.ttest_rel) over shared (episode, seed) pairs, Bonferroni."""
 
 from __future__ import annotations
 

@@ -1,3 +1,4 @@
+# ruff: noqa: E501
 """The evaluation suites: which method configurations each table runs, and the paper's numbers.
 
 Paper numbers are (mean, std across seeds) from Tables 1 and 2 of the seed paper; the K sweep's

@@ -1,3 +1,4 @@
+# ruff: noqa: E501
 """Evaluation harness: SPL, statistics against scipy, resumption, determinism, the report."""
 
 from __future__ import annotations
@@ -118,7 +119,7 @@ def test_resume_and_determinism(tmp_path: Path) -> None:
     assert again.computed == 0 and again.skipped == 4
     assert results_file.read_bytes() == before  # nothing recomputed or appended
 
-    second = _run(tmp_path / "b", workers=2)  # the same command elsewhere, in parallel
+    _run(tmp_path / "b", workers=2)  # the same command elsewhere, in parallel
 
     def view(path: Path) -> dict[tuple[str, str, int], dict[str, object]]:
         out = {}

@@ -26,7 +26,7 @@ SCENE = "FloorPlan1"
 
 @pytest.fixture(scope="module")
 def backend() -> Iterator[ThorBackend]:
-    b = ThorBackend(Settings(thor_executable=None, thor_platform=None))
+    b = ThorBackend(Settings.model_validate({"thor_executable": None, "thor_platform": None}))
     yield b
     b.close()
 

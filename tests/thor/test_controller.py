@@ -52,7 +52,7 @@ def test_move_ahead_is_a_quarter_metre(fresh: Controller) -> None:
     event = fresh.step("MoveAhead")
     x1, z1, _, _ = _pose(fresh)
     assert event.metadata["lastActionSuccess"]
-    assert (x1 - x0, z1 - z0) == (pytest.approx(0.0), pytest.approx(0.25))
+    assert x1 - x0 == pytest.approx(0.0) and z1 - z0 == pytest.approx(0.25)
 
 
 def test_blocked_move_fails_without_raising(fresh: Controller) -> None:

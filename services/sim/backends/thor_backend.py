@@ -38,6 +38,7 @@ from services.sim.simulate import BELIEVED_OBJECT_SIZE, RolloutSimulator, cells_
 log = logging.getLogger(__name__)
 
 BRIDGE: Final = "foresight-thor"
+_FROM_ENVIRONMENT: Final[dict[str, Any]] = {}
 UNITY_SEVERITY: Final = 1.0
 # What the embedded rollouts assume (Statics.from_scene defaults), so the bridge agrees.
 INIT_PARAMS: Final[dict[str, Any]] = {
@@ -91,7 +92,8 @@ class ThorBackend:
         unknown = set(options) - {"executable", "platform"}
         if unknown:
             raise ValueError(f"unknown option(s) for the ai2thor backend: {sorted(unknown)}")
-        settings = Settings()
+        # Settings reads FORESIGHT_*; the empty mapping keeps mypy (no pydantic plugin) quiet.
+        settings = Settings(**_FROM_ENVIRONMENT)
         update = {
             k: v
             for k, v in (

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from typing import Annotated, Any
 
 from fastapi import Depends, FastAPI, Request
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, Response
 from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
 
@@ -79,6 +80,15 @@ def create_app(settings: Settings | None = None, executor: RolloutExecutor | Non
                 await ex.aclose()
 
     app = FastAPI(title="Foresight planner", version=SERVICE_VERSION, lifespan=lifespan)
+
+    @app.exception_handler(RequestValidationError)
+    async def invalid_request(request: Request, exc: RequestValidationError) -> JSONResponse:
+        # Echoing the input back could itself be unencodable (NaN), so name fields only.
+        errors = [
+            {"loc": list(e.get("loc", ())), "msg": str(e.get("msg", "")), "type": e.get("type")}
+            for e in exc.errors()
+        ]
+        return JSONResponse(status_code=422, content={"detail": errors})
 
     @app.middleware("http")
     async def limit_body(request: Request, call_next: Any) -> Response:

@@ -8,10 +8,12 @@ from collections.abc import Sequence
 from services.common.schemas.base import AgentPose, BelievedObject, Detection
 from services.common.schemas.plan import PlanRequest
 from services.common.schemas.rollout import Belief
+from services.sim.scene import CAMERA_HEIGHT_M
 
 MERGE_RADIUS_M = 0.5
-NEGATIVE_EVIDENCE = 0.6
-FORGET_BELOW = 0.2
+NEGATIVE_EVIDENCE = 0.3
+FORGET_BELOW = 0.15
+VIEW_MARGIN_DEG = 5.0  # only objects well inside the view count as 'should have been seen'
 MAX_BELIEVED = 256
 
 
@@ -30,34 +32,41 @@ def detections_to_objects(detections: Sequence[Detection]) -> list[BelievedObjec
 
 
 def in_view(
-    pose: AgentPose, obj: BelievedObject, hfov_deg: float = 90.0, reach_m: float = 1.5
+    pose: AgentPose,
+    obj: BelievedObject,
+    fov_deg: float = 90.0,
+    reach_m: float = 1.5,
 ) -> bool:
-    """Whether a remembered object lies in the current view cone (occlusion ignored)."""
+    """Whether a remembered object lies well inside the camera's view (occlusion ignored)."""
     dx = obj.position.x - pose.position.x
     dz = obj.position.z - pose.position.z
-    if dx * dx + dz * dz > reach_m * reach_m:
+    dist = math.hypot(dx, dz)
+    if dist > reach_m:
         return False
     bearing = math.degrees(math.atan2(dx, dz))
     off = (bearing - pose.rotation + 180.0) % 360.0 - 180.0
-    return abs(off) <= hfov_deg / 2
+    below = math.degrees(math.atan2(CAMERA_HEIGHT_M - obj.position.y, max(dist, 1e-6)))
+    half = fov_deg / 2 - VIEW_MARGIN_DEG
+    return abs(off) <= half and abs(below - pose.horizon) <= half
 
 
 def merge(
     memory: Sequence[BelievedObject],
     seen: Sequence[BelievedObject],
     pose: AgentPose | None = None,
+    fov_deg: float = 90.0,
 ) -> list[BelievedObject]:
     """New sightings replace remembered objects of the same type within 0.5 m (or same id).
 
-    Negative evidence: a remembered object that should be in view but was not seen loses 60%
-    of its confidence, and is forgotten below 0.2 — so a false positive does not lure the
-    agent for the rest of the episode.
+    Negative evidence: a remembered object that should be in view but was not seen loses 30%
+    of its confidence, and is forgotten below 0.15 — so a false positive does not lure the
+    agent for the rest of the episode, while a real object survives a few detector misses.
     """
     kept: list[BelievedObject] = []
     for m in memory:
         if (
             pose is not None
-            and in_view(pose, m)
+            and in_view(pose, m, fov_deg)
             and not any(s.object_type == m.object_type for s in seen)
         ):
             conf = m.confidence * (1.0 - NEGATIVE_EVIDENCE)

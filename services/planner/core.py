@@ -58,7 +58,7 @@ class Planner:
         degraded: list[str] = []
         seen, perceive_degraded = await self._perceive(request)
         degraded += perceive_degraded
-        objects = merge(request.memory, seen, request.state)
+        objects = merge(request.memory, seen, request.state, request.observation.fov_deg)
         belief = build_belief(request, objects)
         t1 = time.perf_counter()
         deadline = time.time() * 1000 + request.deadline_ms - (t1 - t0) * 1000

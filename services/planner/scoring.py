@@ -5,9 +5,11 @@
 Each term is normalised to a comparable scale:
 - collision: the sum of collision severities (1.0 / 0.5 / 0.2) divided by the number of
   actions H, in [0, 1];
-- goal_progress: geodesic metres gained towards the believed goal over the rollout, divided by
-  the most a rollout can gain (H moves of 0.25 m), in [-1, 1]; +1 more when a pickup goal ends
-  with the goal object in hand; 0 while the goal has not been located;
+- goal_progress: the reduction in estimated actions to the believed goal over the rollout
+  (services/sim/cost_to_go.py: geodesic distance plus the turns needed to face the way to
+  go), divided by H, so in [-1, 1]; when that estimate is absent, geodesic metres gained over
+  the most H moves can gain (H x 0.25 m); +1 more when a pickup goal ends with the goal object
+  in hand; 0 while the goal has not been located;
 - action_likelihood: the geometric-mean probability of the actions, exp(mean log-prob), in (0, 1];
 - exploration: the fraction of the rollout's 0.5 m cells that the recent history has not
   visited, in [0, 1].
@@ -34,7 +36,10 @@ def score_terms(
     collision = sum(c.severity for c in trajectory.collisions) / h
     progress = 0.0
     d = trajectory.goal_distance_m
-    if d is not None and len(d) >= 2 and math.isfinite(d[0]) and math.isfinite(d[-1]):
+    cost = trajectory.actions_to_goal
+    if cost is not None and math.isfinite(cost[0]) and math.isfinite(cost[1]):
+        progress = (cost[0] - cost[1]) / h
+    elif d is not None and len(d) >= 2 and math.isfinite(d[0]) and math.isfinite(d[-1]):
         progress = (d[0] - d[-1]) / (h * MOVE_STEP_M)
     if pickup_goal and trajectory.holding_goal:
         progress += 1.0

@@ -23,6 +23,7 @@ from services.common.schemas.rollout import (
     GraspEvent,
     Trajectory,
 )
+from services.sim.cost_to_go import actions_to_goal
 from services.sim.dynamics import BatchState, Statics
 from services.sim.paths import DistanceField, geodesic_field
 from services.sim.rollout import RolloutBatch, candidate_uniforms, rollout_batch
@@ -65,6 +66,19 @@ class RolloutSimulator:
             self._fields.move_to_end(key)
         return f
 
+    def actions_to_goal(
+        self, belief: Belief, poses: np.ndarray, lengths: np.ndarray
+    ) -> np.ndarray | None:
+        """(K, 2) estimated actions to the goal at the start and after the last action."""
+        goal = _goal_position(belief)
+        if goal is None:
+            return None
+        field = self.field(layout_for(belief.scene.name), (goal[0], goal[2]))
+        k = np.arange(poses.shape[0])
+        ends = np.stack([poses[:, 0, :], poses[k, lengths, :]], axis=1)
+        cost = actions_to_goal(field, ends[..., :2].reshape(-1, 2), ends[..., 2].reshape(-1))
+        return cost.reshape(-1, 2)
+
     def goal_distances(self, belief: Belief, xz: np.ndarray) -> np.ndarray | None:
         """Geodesic metres from each point to the believed goal (euclidean where off-grid)."""
         goal = _goal_position(belief)
@@ -93,8 +107,9 @@ class RolloutSimulator:
             statics, start, acts, uniforms, targets=np.full(k, goal_idx, dtype=np.int64)
         )
         dist = self.goal_distances(belief, batch.poses[:, :, :2])
+        cost = self.actions_to_goal(belief, batch.poses, lengths)
         return [
-            _trajectory(batch, i, int(lengths[i]), c.index, layout, scene, goal_idx, dist)
+            _trajectory(batch, i, int(lengths[i]), c.index, layout, scene, goal_idx, dist, cost)
             for i, c in enumerate(candidates)
         ]
 
@@ -155,6 +170,7 @@ def _trajectory(
     scene: Scene,
     goal_idx: int,
     dist: np.ndarray | None,
+    cost: np.ndarray | None,
 ) -> Trajectory:
     blocking = layout.blocking
     ids = [o.object_id for o in scene.objects]
@@ -185,6 +201,7 @@ def _trajectory(
         action_success=[bool(s) for s in batch.success[i, :n]],
         collisions=collisions,
         goal_distance_m=None if dist is None else [float(d) for d in dist[i, : n + 1]],
+        actions_to_goal=None if cost is None else (float(cost[i, 0]), float(cost[i, 1])),
         grasps=grasps,
         drops=drops,
         holding_goal=goal_idx >= 0 and int(batch.held[i, n]) == goal_idx,

@@ -70,6 +70,9 @@ class Trajectory(WireModel):
     goal_distance_m: list[float] | None = Field(
         None, description="geodesic distance to the believed goal; None while it is unknown"
     )
+    actions_to_goal: tuple[float, float] | None = Field(
+        None, description="estimated actions to the goal at the start and at the end"
+    )
     grasps: list[GraspEvent] = Field(default_factory=list)
     drops: list[DropEvent] = Field(default_factory=list)
     holding_goal: bool = False

@@ -1,0 +1,41 @@
+"""Estimated actions to the goal from a pose on the action lattice.
+
+Geodesic metres alone cannot tell a pose facing the way to go from one facing a wall: both
+are the same distance away. One step of lookahead on the lattice can:
+
+    cost(p, h) = 0                                          inside the goal region
+               = min over headings h' of  rotations(h -> h') + 1 + d(p + 0.25 m * dir(h')) / 0.25
+
+where d is the geodesic distance field and a heading whose next position is not free is
+excluded. The unit is actions (a 15-degree rotation or a 0.25 m move), so reducing it by one
+is one action's worth of progress.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from services.common.actions import HEADINGS, MOVE_STEP_M, ROTATE_STEP_DEG
+from services.sim.paths import DistanceField
+
+_HEADINGS_DEG = np.arange(HEADINGS) * ROTATE_STEP_DEG
+_DIRS = np.stack(
+    [np.sin(np.deg2rad(_HEADINGS_DEG)), np.cos(np.deg2rad(_HEADINGS_DEG))], axis=1
+)
+
+
+def actions_to_goal(
+    field: DistanceField, xz: NDArray[np.float64], heading_deg: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """(P,) estimated actions to the goal region for P poses; inf where unreachable."""
+    xz = np.asarray(xz, dtype=np.float64).reshape(-1, 2)
+    heading = np.asarray(heading_deg, dtype=np.float64).reshape(-1)
+    here = field.at(xz)
+    nxt = field.at(xz[:, None, :] + MOVE_STEP_M * _DIRS[None, :, :])  # (P, 24)
+    turn = np.abs((_HEADINGS_DEG[None, :] - heading[:, None] + 180.0) % 360.0 - 180.0)
+    via = np.round(turn / ROTATE_STEP_DEG) + 1.0 + nxt / MOVE_STEP_M
+    best = np.min(via, axis=1)
+    # Where no move leads anywhere free (quantised corners), fall back to distance alone.
+    best = np.where(np.isfinite(best), best, here / MOVE_STEP_M)
+    return np.asarray(np.where(here <= 0.0, 0.0, best))

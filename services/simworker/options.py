@@ -8,6 +8,8 @@ import os
 import socket
 from dataclasses import dataclass, field
 
+from pydantic import ValidationError
+
 from services.common.settings import Settings
 
 
@@ -46,6 +48,13 @@ def add_worker_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--janitor-min-idle-ms", type=int, default=30_000)
 
 
+def describe(e: ValidationError) -> str:
+    """One line per bad setting, without pydantic's URLs and input echoes."""
+    return "; ".join(
+        f"{'.'.join(str(x) for x in err['loc']) or 'settings'}: {err['msg']}" for err in e.errors()
+    )
+
+
 class OptionError(ValueError):
     """A bad command-line value; the command exits with code 2 and this message."""
 
@@ -62,8 +71,8 @@ def from_args(args: argparse.Namespace) -> tuple[Settings, WorkerOptions]:
         overrides["redis_pool"] = args.pool
     try:
         settings = Settings(**overrides)  # type: ignore[arg-type]
-    except ValueError as e:
-        raise OptionError(str(e)) from e
+    except ValidationError as e:
+        raise OptionError(describe(e)) from e
     backend_options: dict[str, str] = {}
     for kv in args.backend_opt:
         key, sep, value = kv.partition("=")

@@ -71,7 +71,13 @@ class Worker:
         self._slots: asyncio.Queue[RolloutBackend] = asyncio.Queue()
         for b in backends:
             self._slots.put_nowait(b)
-        self._threads = ThreadPoolExecutor(len(backends), thread_name_prefix="rollout")
+        # One slot runs jobs on the event loop itself: a thread hop costs more than the
+        # heartbeat and the janitor lose by waiting for a job (a job is bounded by its deadline).
+        self._threads = (
+            ThreadPoolExecutor(len(backends), thread_name_prefix="rollout")
+            if len(backends) > 1
+            else None
+        )
         self._tasks: set[asyncio.Task[None]] = set()
         self._info = info
         self.stats = WorkerStats()
@@ -168,10 +174,13 @@ class Worker:
                 await self._consumer.ack(d.entry_id)
                 return
             t0 = time.perf_counter()
-            loop = asyncio.get_running_loop()
-            trajectories = await loop.run_in_executor(
-                self._threads, backend.simulate, belief, job.candidates, job.seed
-            )
+            if self._threads is None:
+                trajectories = backend.simulate(belief, job.candidates, job.seed)
+            else:
+                loop = asyncio.get_running_loop()
+                trajectories = await loop.run_in_executor(
+                    self._threads, backend.simulate, belief, job.candidates, job.seed
+                )
             elapsed_ms = (time.perf_counter() - t0) * 1000.0
             remaining = job.deadline_unix_ms - now_ms()
             if remaining < 0:  # nobody waits for it any more
@@ -249,7 +258,8 @@ class Worker:
         with contextlib.suppress(RedisError, OSError):
             await self._liveness.leave()
             await self._consumer.leave()
-        self._threads.shutdown(wait=False, cancel_futures=True)
+        if self._threads is not None:
+            self._threads.shutdown(wait=False, cancel_futures=True)
         while not self._slots.empty():
             self._slots.get_nowait().close()
         log.info("worker %s stopped: %s", self.name, self.stats.as_dict())

@@ -65,6 +65,7 @@ class RedisExecutor:
         self._per_job = candidates_per_job
         self._fallback = fallback
         self._producer = JobProducer(redis, keys, maxlen=maxlen)
+        self._cleanups: set[asyncio.Task[None]] = set()
 
     @classmethod
     def from_settings(cls, settings: Settings, *, prefix: str = "foresight") -> RedisExecutor:
@@ -142,7 +143,7 @@ class RedisExecutor:
                 deadline_unix_ms,
                 t0,
             )
-        await self._discard(request_id)
+        self._discard_later(request_id)
         result = ExecutorResult(got.trajectories)
         result.missing = [c.index for c in candidates if c.index not in got.trajectories]
         if result.missing:
@@ -172,6 +173,12 @@ class RedisExecutor:
         result = await self._fallback.run(belief, candidates, seed, deadline_unix_ms)
         result.degraded.append("queue_fallback_local")
         return result, QueueTiming((time.perf_counter() - t0) * 1000.0, 0.0, 0.0, 0)
+
+    def _discard_later(self, request_id: str) -> None:
+        """Clean-up is off the plan's critical path: the keys expire anyway if it fails."""
+        task = asyncio.create_task(self._discard(request_id))
+        self._cleanups.add(task)
+        task.add_done_callback(self._cleanups.discard)
 
     async def _discard(self, request_id: str) -> None:
         try:
@@ -221,7 +228,8 @@ class RedisExecutor:
         return {}
 
     async def aclose(self) -> None:
+        if self._cleanups:
+            await asyncio.gather(*self._cleanups, return_exceptions=True)
         if self._fallback is not None:
             await self._fallback.aclose()
         await self._redis.aclose()
-

@@ -1,0 +1,77 @@
+"""`foresight worker` (one rollout worker process) and `foresight bench queue`."""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import logging
+import sys
+from typing import Any
+
+
+def add_parser(sub: Any) -> None:
+    from services.simworker.options import add_worker_arguments
+
+    p = sub.add_parser(
+        "worker",
+        help="a rollout worker: serves a pool's jobs from Redis",
+        description="Start as many of these as you like, on any machine that reaches Redis.",
+    )
+    add_worker_arguments(p)
+    p.set_defaults(func=_worker)
+
+
+def add_bench(bench: Any) -> None:
+    b = bench.add_parser(
+        "queue", help="Redis queue overhead per plan and plans/s (starts its own workers)"
+    )
+    b.add_argument("--redis", metavar="URL", help="default: FORESIGHT_REDIS_URL or local")
+    b.add_argument("--plans", type=int, default=300, help="plans per path for the latencies")
+    b.add_argument("--workers", type=int, default=2)
+    b.add_argument("-k", type=int, default=10, help="candidates per plan")
+    b.add_argument("--horizon", type=int, default=5)
+    b.add_argument("--json", action="store_true", help="end with one JSON object on a line")
+    b.set_defaults(func=_bench_queue)
+
+
+def _error(message: str) -> int:
+    print(f"error: {message}", file=sys.stderr)
+    return 2
+
+
+def _worker(args: argparse.Namespace) -> int:
+    from services.simworker.backends import BackendError, build_backend
+    from services.simworker.options import OptionError, from_args
+    from services.simworker.worker import run_worker
+
+    try:
+        settings, options = from_args(args)
+        build_backend(settings.worker_backend, options.backend_options).close()
+    except (OptionError, BackendError) as e:
+        return _error(str(e))
+    logging.basicConfig(level=settings.log_level, format="%(asctime)s %(name)s %(message)s")
+    asyncio.run(run_worker(settings, options))
+    return 0
+
+
+def _bench_queue(args: argparse.Namespace) -> int:
+    from loadtest.queue_bench import BenchConfig, BenchError, format_report, run_bench
+    from services.common.settings import Settings
+
+    if args.plans < 10:
+        return _error("--plans must be at least 10 (the default, 300, is what p99 needs)")
+    if not 1 <= args.workers <= 16 or not 1 <= args.k <= 64 or not 1 <= args.horizon <= 20:
+        return _error("need 1 <= --workers <= 16, 1 <= -k <= 64, 1 <= --horizon <= 20")
+    url = args.redis or Settings().redis_url
+    config = BenchConfig(
+        redis_url=url, plans=args.plans, workers=args.workers, k=args.k, horizon=args.horizon
+    )
+    try:
+        report = asyncio.run(run_bench(config))
+    except BenchError as e:
+        return _error(str(e))
+    print(format_report(report))
+    if args.json:
+        print(json.dumps(report))
+    return 0

@@ -285,12 +285,14 @@ class ThorBackend:
                 _unity_events(t, m, goal_id, held_before, collisions, grasps, drops)
             held_before = _held(m)
         dist = self._sim.goal_distances(belief, poses[None, :, :2])
+        cost = self._sim.actions_to_goal(belief, poses[None], np.array([len(events) - 1]))
         return Trajectory(
             index=index,
             poses=[(float(p[0]), float(p[1]), float(p[2]), float(p[3])) for p in poses],
             action_success=[bool(m["lastActionSuccess"]) for m in events[1:]],
             collisions=collisions,
             goal_distance_m=None if dist is None else [float(d) for d in dist[0]],
+            actions_to_goal=None if cost is None else (float(cost[0, 0]), float(cost[0, 1])),
             grasps=grasps,
             drops=drops,
             holding_goal=goal_id is not None and _held(events[-1]) == goal_id,

@@ -63,7 +63,8 @@ def _bench_queue(args: argparse.Namespace) -> int:
         return _error("--plans must be at least 10 (the default, 300, is what p99 needs)")
     if not 1 <= args.workers <= 16 or not 1 <= args.k <= 64 or not 1 <= args.horizon <= 20:
         return _error("need 1 <= --workers <= 16, 1 <= -k <= 64, 1 <= --horizon <= 20")
-    url = args.redis or Settings().redis_url
+    no_overrides: dict[str, Any] = {}
+    url = args.redis or Settings(**no_overrides).redis_url
     config = BenchConfig(
         redis_url=url, plans=args.plans, workers=args.workers, k=args.k, horizon=args.horizon
     )

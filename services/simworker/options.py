@@ -7,6 +7,7 @@ import argparse
 import os
 import socket
 from dataclasses import dataclass, field
+from typing import Any
 
 from pydantic import ValidationError
 
@@ -60,7 +61,7 @@ class OptionError(ValueError):
 
 
 def from_args(args: argparse.Namespace) -> tuple[Settings, WorkerOptions]:
-    overrides: dict[str, object] = {}
+    overrides: dict[str, Any] = {}
     if args.redis is not None:
         overrides["redis_url"] = args.redis
     if args.backend is not None:
@@ -70,7 +71,7 @@ def from_args(args: argparse.Namespace) -> tuple[Settings, WorkerOptions]:
     if args.pool is not None:
         overrides["redis_pool"] = args.pool
     try:
-        settings = Settings(**overrides)  # type: ignore[arg-type]
+        settings = Settings(**overrides)
     except ValidationError as e:
         raise OptionError(describe(e)) from e
     backend_options: dict[str, str] = {}

@@ -83,7 +83,8 @@ async def aredis(redis_url: str) -> AsyncIterator[object]:
 
 @pytest.fixture
 def belief() -> Belief:
-    return make_belief()
+    b: Belief = make_belief()
+    return b
 
 
 WorkerSpawner = Callable[..., "subprocess.Popen[bytes]"]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import AsyncIterator
 
 import pytest
 from queue_helpers import make_candidates, now_ms, wait_until
@@ -16,9 +17,9 @@ from services.rollout_queue.keys import QueueKeys
 
 
 @pytest.fixture
-async def executor(redis_url: str, keys: QueueKeys) -> RedisExecutor:
+async def executor(redis_url: str, keys: QueueKeys) -> AsyncIterator[RedisExecutor]:
     ex = RedisExecutor(connect(redis_url), keys, url=redis_url, candidates_per_job=3)
-    yield ex  # type: ignore[misc]
+    yield ex
     await ex.aclose()
 
 
@@ -75,4 +76,4 @@ async def test_no_live_worker_fails_fast(executor: RedisExecutor, belief: Belief
 
 
 async def _workers(executor: RedisExecutor, n: int) -> bool:
-    return (await executor.status())["workers"] == n
+    return bool((await executor.status())["workers"] == n)

@@ -117,7 +117,7 @@ async def test_sigterm_finishes_in_flight_work_and_leaves(
 
 
 async def _live(executor: RedisExecutor, n: int) -> bool:
-    return (await executor.status())["workers"] == n
+    return bool((await executor.status())["workers"] == n)
 
 
 async def _zero_pending(redis: Redis, keys: QueueKeys) -> bool:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import pytest
 from queue_helpers import RedisServer, make_belief, make_candidates
@@ -12,6 +13,11 @@ from services.common.settings import Settings
 from services.planner.executors.base import ExecutorUnavailable
 from services.planner.executors.redis_executor import RedisExecutor
 from services.rollout_queue.connection import connect, redact_url
+
+
+def _settings(url: str) -> Settings:
+    overrides: dict[str, Any] = {"executor": "redis", "redis_url": url}
+    return Settings(**overrides)
 
 
 def test_redact_url() -> None:
@@ -39,21 +45,21 @@ async def test_rediss_url_with_user_and_password() -> None:
 
 def test_settings_reject_other_schemes() -> None:
     with pytest.raises(ValueError, match="redis_url"):
-        Settings(redis_url="http://127.0.0.1:6379")
+        _settings("http://127.0.0.1:6379")
 
 
 async def test_password_protected_redis(keys_prefix: str = "pw") -> None:
     server = RedisServer(password="s3cret")
     server.start()
     try:
-        good = RedisExecutor.from_settings(Settings(executor="redis", redis_url=server.url))
+        good = RedisExecutor.from_settings(_settings(server.url))
         try:
             status = await good.status()
             assert status["redis_ok"] is True and "s3cret" not in str(status)
         finally:
             await good.aclose()
         bad_url = f"redis://:wrong@127.0.0.1:{server.port}/0"
-        bad = RedisExecutor.from_settings(Settings(executor="redis", redis_url=bad_url))
+        bad = RedisExecutor.from_settings(_settings(bad_url))
         try:
             t0 = time.perf_counter()
             with pytest.raises(ExecutorUnavailable) as err:

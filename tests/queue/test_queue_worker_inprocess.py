@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 from collections.abc import Sequence
+from typing import Any
 
 from queue_helpers import make_belief, make_candidates, now_ms, wait_until
 from redis.asyncio import Redis
@@ -30,11 +31,13 @@ class FakeBackend:
         self.calls.append([c.index for c in candidates])
         p = belief.agent.position
         return [
-            Trajectory(
-                index=c.index,
-                poses=[(p.x, p.z, 0.0, 0.0)] * (len(c.actions) + 1),
-                action_success=[True] * len(c.actions),
-                collisions=[],
+            Trajectory.model_validate(
+                {
+                    "index": c.index,
+                    "poses": [(p.x, p.z, 0.0, 0.0)] * (len(c.actions) + 1),
+                    "action_success": [True] * len(c.actions),
+                    "collisions": [],
+                }
             )
             for c in candidates
         ]
@@ -51,7 +54,8 @@ async def test_injected_backend_concurrency_and_stop(
     def factory() -> RolloutBackend:
         return FakeBackend(calls)
 
-    settings = Settings(redis_url=redis_url, worker_concurrency=3)
+    overrides: dict[str, Any] = {"redis_url": redis_url, "worker_concurrency": 3}
+    settings = Settings(**overrides)
     stop = asyncio.Event()
     options = WorkerOptions(prefix=keys.prefix, consumer_name="inproc:1")
     task = asyncio.create_task(run_worker(settings, options, backend_factory=factory, stop=stop))

@@ -102,8 +102,8 @@ class FreeSpaceGrid:
     def components(self) -> tuple[IntArray, int]:
         """4-connected labels of the free cells (0 = blocked) and how many components.
 
-        4-connectivity equals the 8-connected graph of `geodesic_field`, which never cuts a
-        corner (a diagonal step needs both orthogonal neighbours free).
+        4-connectivity equals that of the graph of `geodesic_field`, which never cuts a corner
+        (a diagonal or knight step needs the cells it crosses free).
         """
         from scipy.ndimage import label
 
@@ -118,19 +118,19 @@ class FreeSpaceGrid:
 
     @cached_property
     def _graph(self) -> csr_matrix:
-        """8-connected graph over free cells plus one spare node (index n) for the goal."""
+        """16-connected graph over free cells plus one spare node (index n) for the goal."""
         free, idx, res = self.free, self._node_index, self.resolution
         n = int(free.sum())
         rows: list[IntArray] = []
         cols: list[IntArray] = []
         costs: list[FloatArray] = []
-        for dx, dz in ((1, 0), (0, 1), (1, 1), (1, -1)):
+        for (dx, dz), via in _NEIGHBOURS:
             ok = _shifted(free, 0, 0, dx, dz) & _shifted(free, dx, dz, dx, dz)
-            if dx and dz:  # no corner cutting
-                ok &= _shifted(free, dx, 0, dx, dz) & _shifted(free, 0, dz, dx, dz)
+            for vx, vz in via:  # no corner cutting: the cells the step crosses must be free
+                ok &= _shifted(free, vx, vz, dx, dz)
             ia = _shifted(idx, 0, 0, dx, dz)[ok]
             ib = _shifted(idx, dx, dz, dx, dz)[ok]
-            cost = res * (_SQRT2 if dx and dz else 1.0)
+            cost = res * math.hypot(dx, dz)
             rows += [ia, ib]
             cols += [ib, ia]
             costs += [np.full(ia.size, cost)] * 2
@@ -138,6 +138,20 @@ class FreeSpaceGrid:
         c = np.concatenate(cols) if cols else np.zeros(0, dtype=np.int64)
         w = np.concatenate(costs) if costs else np.zeros(0)
         return coo_matrix((w, (r, c)), shape=(n + 1, n + 1)).tocsr()
+
+
+# 16-connected steps (one per undirected pair) and the cells each one crosses. Knight steps
+# cut the octile grid's worst error, 8.2 % at 22.5 degrees, to 2.7 %.
+_NEIGHBOURS: Final[tuple[tuple[tuple[int, int], tuple[tuple[int, int], ...]], ...]] = (
+    ((1, 0), ()),
+    ((0, 1), ()),
+    ((1, 1), ((1, 0), (0, 1))),
+    ((1, -1), ((1, 0), (0, -1))),
+    ((2, 1), ((1, 0), (1, 1))),
+    ((1, 2), ((0, 1), (1, 1))),
+    ((2, -1), ((1, 0), (1, -1))),
+    ((1, -2), ((0, -1), (1, -1))),
+)
 
 
 def _shifted(a: NDArray[_T], ox: int, oz: int, dx: int, dz: int) -> NDArray[_T]:
@@ -212,11 +226,11 @@ def geodesic_field(
 ) -> DistanceField:
     """Geodesic metres over free space from every cell to the disc of `success_radius`.
 
-    Dijkstra runs on the 8-connected grid from a super node standing for the goal region.
+    Dijkstra runs on the 16-connected grid from a super node standing for the goal region.
     Every free cell with a straight, free run to the region along the ray from the goal (found
     by marching rays out of the goal over the free grid) is joined to that super node by an
     edge of its exact euclidean length to the region, |c - g| - r. So distances are exact
-    wherever the goal is in view and pick up the grid's octile error (at most 8%) only after the
+    wherever the goal is in view and pick up the grid's error (at most 2.7%) only after the
     last corner of a route, instead of over its whole length.
 
     Cells that are not free but lie within one cell of free space take their best free

@@ -39,6 +39,8 @@ def _room(w: float, d: float, *inner: tuple[float, float, float, float]) -> Scen
 EMPTY = _room(3.0, 3.0)
 # A block fills the room but for a 0.5 m-wide L-shaped corridor along the south and east walls.
 CORRIDOR = _room(3.0, 3.0, (0.0, 0.5, 2.5, 3.0))
+# A wall from the west wall to x = 2.0 leaves a 1 m doorway on the east side.
+DOORWAY = _room(3.0, 3.0, (0.0, 1.45, 2.0, 1.55))
 # A wall across the whole room: the far half cannot be reached.
 SPLIT = _room(3.0, 3.0, (0.0, 1.5, 3.0, 1.6))
 
@@ -69,6 +71,20 @@ def test_corridor_detour_count() -> None:
     # centre must be at x >= 2.7 to turn up the east corridor); 90 degrees of turning is 6
     # rotations; north z 0.25 -> 2.25 (0.5 m short of the goal) is 8 moves. 24 in all.
     assert shortest_action_count(CORRIDOR, (0.25, 0.25), 90.0, (2.75, 2.75)) == 24
+
+
+def test_wall_forces_a_detour_through_the_doorway() -> None:
+    start, goal = (0.5, 0.5), (0.5, 2.5)
+    straight = shortest_action_count(EMPTY, start, 0.0, goal)
+    assert straight == 6  # 2.0 m, less the 0.5 m radius, is six moves in the empty room
+    # Round the wall's end: tangents of 1.764 m from the start and from the goal to the 0.2 m
+    # circles about its corners (2.0, 1.45) and (2.0, 1.55), 0.1 m between them, an arc of
+    # 128.4 degrees, less the 0.5 m radius: 3.576 m. The turns add some 180 degrees.
+    geo = shortest_path_length_m(DOORWAY, start, goal)
+    assert geo == pytest.approx(2 * 1.764 + 0.1 + 0.2 * np.deg2rad(128.4) - 0.5, abs=0.1)
+    n = shortest_action_count(DOORWAY, start, 0.0, goal)
+    assert n is not None
+    assert geo / 0.25 + 8 <= n <= geo / 0.25 + 16
 
 
 def test_unreachable_goal_is_none() -> None:

@@ -66,6 +66,7 @@ async def test_password_protected_redis(keys_prefix: str = "pw") -> None:
                 await bad.run(make_belief(), make_candidates(2), 1, time.time() * 1000 + 1000)
             assert time.perf_counter() - t0 < 1.0
             assert "wrong" not in str(err.value) and "***" in str(err.value)
+            assert "refused the credentials" in str(err.value)
             status = await bad.status()
             assert status["ready"] is False and "wrong" not in str(status)
         finally:

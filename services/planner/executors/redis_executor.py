@@ -15,7 +15,13 @@ from dataclasses import dataclass
 from typing import Any
 
 from redis.asyncio import Redis
-from redis.exceptions import RedisError
+from redis.exceptions import (
+    AuthenticationError,
+    AuthorizationError,
+    RedisError,
+)
+from redis.exceptions import ConnectionError as RedisConnectionError
+from redis.exceptions import TimeoutError as RedisTimeoutError
 
 from services.common.schemas.rollout import Belief, CandidateSpec, RolloutJob
 from services.common.settings import Settings
@@ -112,7 +118,7 @@ class RedisExecutor:
             workers = await self._producer.submit(request_id, belief, jobs, deadline_unix_ms)
         except (RedisError, OSError) as e:
             return await self._unavailable(
-                f"Redis at {self._url} is unreachable: {e}",
+                self._describe(e),
                 belief,
                 candidates,
                 seed,
@@ -136,7 +142,7 @@ class RedisExecutor:
             )
         except (RedisError, OSError) as e:
             return await self._unavailable(
-                f"lost Redis at {self._url} during a plan: {e}",
+                f"during a plan: {self._describe(e)}",
                 belief,
                 candidates,
                 seed,
@@ -174,6 +180,13 @@ class RedisExecutor:
         result.degraded.append("queue_fallback_local")
         return result, QueueTiming((time.perf_counter() - t0) * 1000.0, 0.0, 0.0, 0)
 
+    def _describe(self, e: BaseException) -> str:
+        if isinstance(e, AuthenticationError | AuthorizationError):
+            return f"Redis at {self._url} refused the credentials: {e}"
+        if isinstance(e, RedisConnectionError | RedisTimeoutError | OSError):
+            return f"Redis at {self._url} is unreachable: {e}"
+        return f"Redis at {self._url} failed: {e}"
+
     def _discard_later(self, request_id: str) -> None:
         """Clean-up is off the plan's critical path: the keys expire anyway if it fails."""
         task = asyncio.create_task(self._discard(request_id))
@@ -204,7 +217,7 @@ class RedisExecutor:
                 "ready": self._fallback is not None,
                 "workers": 0,
                 "redis_ok": False,
-                "error": f"Redis at {self._url} is unreachable: {e}",
+                "error": self._describe(e),
             }
         ready = workers > 0 or self._fallback is not None
         out.update(ready=ready, workers=workers, redis_ok=True, **backlog)

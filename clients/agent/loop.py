@@ -114,7 +114,9 @@ def run_episode(
             {"position": a["position"], "rotation": a["rotation"]["y"], "action": resp.action.value}
         )
         path.append((c.world.x, c.world.z))
-        entry = StepLog(step, resp.action.value, ok, latency, distance_to_type(c, target_type), resp.degraded)
+        entry = StepLog(
+            step, resp.action.value, ok, latency, distance_to_type(c, target_type), resp.degraded
+        )
         run.log.append(entry)
         run.last_response = resp
         run.steps = step + 1

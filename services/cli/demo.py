@@ -67,14 +67,22 @@ def run_demo(out: str, *, scene: str, seed: int, method: str, port: int = 0) -> 
 
     def show(s: StepLog) -> None:
         flag = "" if s.success else "  (blocked)"
-        print(f"  step {s.step:3d}  {s.action:<13} {s.latency_ms:7.1f} ms  "
-              f"{s.distance_m:5.2f} m to go{flag}")
+        print(
+            f"  step {s.step:3d}  {s.action:<13} {s.latency_ms:7.1f} ms  "
+            f"{s.distance_m:5.2f} m to go{flag}"
+        )
 
     with BackgroundServer(settings) as srv, PlannerClient(srv.url) as client:
         try:
             run = run_episode(
-                client.plan, scene=scene, placement_seed=0, target_type=target,
-                method=m, seed=seed, on_step=show, episode_id=f"demo-{scene}",
+                client.plan,
+                scene=scene,
+                placement_seed=0,
+                target_type=target,
+                method=m,
+                seed=seed,
+                on_step=show,
+                episode_id=f"demo-{scene}",
             )
         except (PlannerError, httpx.HTTPError) as exc:
             print(f"foresight demo: a step was not answered: {exc}", file=sys.stderr)
@@ -92,11 +100,20 @@ def run_demo(out: str, *, scene: str, seed: int, method: str, port: int = 0) -> 
         (o for o in layout_scene.objects if o.object_type == target),
         key=lambda o: (o.x - last[0]) ** 2 + (o.z - last[1]) ** 2,
     )
-    save_png(picture, layout_scene, path=run.path, candidates=cands or None,
-             scores=scores or None, goal=(goal.x, goal.z), agent=(last[0], last[1], 0.0))
+    save_png(
+        picture,
+        layout_scene,
+        path=run.path,
+        candidates=cands or None,
+        scores=scores or None,
+        goal=(goal.x, goal.z),
+        agent=(last[0], last[1], 0.0),
+    )
     lat = sorted(s.latency_ms for s in run.log)
     median = lat[len(lat) // 2] if lat else 0.0
-    print(f"{'success' if run.success else 'not reached'} after {run.steps} steps, "
-          f"{run.collisions} collisions, median step latency {median:.1f} ms")
+    print(
+        f"{'success' if run.success else 'not reached'} after {run.steps} steps, "
+        f"{run.collisions} collisions, median step latency {median:.1f} ms"
+    )
     print(f"picture: {picture}")
     return 0

@@ -15,7 +15,7 @@ from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
 
 from services.common.schemas.plan import SERVICE_VERSION, PlanRequest, PlanResponse
 from services.common.settings import Settings
-from services.planner.core import Planner, PlanError
+from services.planner.core import PlanError, Planner
 from services.planner.executors.base import ExecutorUnavailable, RolloutExecutor
 from services.planner.executors.factory import build_executor
 from services.planner.metrics import PlannerMetrics
@@ -58,7 +58,9 @@ def build_planner(settings: Settings, executor: RolloutExecutor) -> Planner:
     )
 
 
-def create_app(settings: Settings | None = None, executor: RolloutExecutor | None = None) -> FastAPI:
+def create_app(
+    settings: Settings | None = None, executor: RolloutExecutor | None = None
+) -> FastAPI:
     settings = settings or Settings()
 
     @asynccontextmanager

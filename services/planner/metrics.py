@@ -15,15 +15,22 @@ class PlannerMetrics:
 
     def __post_init__(self) -> None:
         self.requests = Counter(
-            "foresight_plan_requests", "POST /plan requests", ["method", "status"],
+            "foresight_plan_requests",
+            "POST /plan requests",
+            ["method", "status"],
             registry=self.registry,
         )
         self.stage_ms = Histogram(
-            "foresight_plan_stage_ms", "time per planning stage (ms)", ["stage"],
-            buckets=_BUCKETS_MS, registry=self.registry,
+            "foresight_plan_stage_ms",
+            "time per planning stage (ms)",
+            ["stage"],
+            buckets=_BUCKETS_MS,
+            registry=self.registry,
         )
         self.degraded = Counter(
-            "foresight_plan_degraded", "degraded responses by flag", ["flag"],
+            "foresight_plan_degraded",
+            "degraded responses by flag",
+            ["flag"],
             registry=self.registry,
         )
         self.errors = Counter(

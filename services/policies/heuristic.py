@@ -43,6 +43,7 @@ PUT: Final = ACTION_INDEX[Action.PUT]
 PRIOR: Final = np.array([1.0, 0.0, 0.0, -2.5, -2.5, -5.0, -6.0])
 CAMERA_HEIGHT_M: Final = 1.576
 REACH_M: Final = 0.55
+BUMP_MEMORY: Final = 12
 VERSION: Final = "heuristic-1"
 
 
@@ -74,29 +75,50 @@ class HeuristicPolicy:
         self.pickup = request.goal.type == "pickup" and state.held_object is None
         hist = request.history
         self.recent = np.array([[h.position.x, h.position.z] for h in hist[-16:]]).reshape(-1, 2)
-        # History entries are (pose the action was taken from, action): a MoveAhead that left
-        # the agent where it was is the feedback "you bumped into something".
-        self.bumped = bool(
-            hist
-            and hist[-1].action is Action.MOVE_AHEAD
-            and abs(hist[-1].position.x - sx) < 1e-6
-            and abs(hist[-1].position.z - sz) < 1e-6
-        )
-
-        # How often recent moves hit something, and which way the agent last turned: a model
-        # reading its own history turns further after repeated bumps.
-        poses = [(h.position.x, h.position.z) for h in hist[-8:]] + [(sx, sz)]
-        self.recent_bumps = sum(
-            1
-            for h, nxt in zip(hist[-8:], poses[1:], strict=True)
+        # History entries are (pose the action was taken from, action). A MoveAhead that left the
+        # agent where it was reads, in the prompt, as "MoveAhead failed here": a model remembers
+        # where and which way it bumped, and does not propose that move from there again.
+        after = [(h.position.x, h.position.z) for h in hist[1:]] + [(sx, sz)] if hist else []
+        bumps = [
+            (h.position.x, h.position.z, float(h.rotation))
+            for h, nxt in zip(hist, after, strict=True)
             if h.action is Action.MOVE_AHEAD
             and abs(h.position.x - nxt[0]) < 1e-6
             and abs(h.position.z - nxt[1]) < 1e-6
+        ][-BUMP_MEMORY:]
+        self.bumps = np.array(bumps, dtype=np.float64).reshape(-1, 3)
+        self.bumped = (
+            bool(bumps)
+            and bool(hist)
+            and bumps[-1][:2]
+            == (
+                hist[-1].position.x,
+                hist[-1].position.z,
+            )
+            and hist[-1].action is Action.MOVE_AHEAD
         )
+        self.recent_bumps = sum(1 for b in bumps if np.hypot(b[0] - sx, b[1] - sz) < 0.6)
+        # How many of the latest steps were taken from this very spot.
+        self.stuck = 0
+        for h in reversed(hist[-12:]):
+            if np.hypot(h.position.x - sx, h.position.z - sz) > 0.05:
+                break
+            self.stuck += 1
+        # It also continues the turn it was making (plans read as "keep turning left").
         turns = [
-            h.action for h in hist[-4:] if h.action in (Action.ROTATE_LEFT, Action.ROTATE_RIGHT)
+            h.action for h in hist[-3:] if h.action in (Action.ROTATE_LEFT, Action.ROTATE_RIGHT)
         ]
         self.last_turn = ACTION_INDEX[turns[-1]] if turns else -1
+
+    def _known_blocked(
+        self, x: NDArray[np.float64], z: NDArray[np.float64], heading: NDArray[np.float64]
+    ) -> NDArray[np.bool_]:
+        """Whether each imagined pose repeats a move that the history says failed."""
+        if self.bumps.shape[0] == 0:
+            return np.zeros(x.shape[0], dtype=bool)
+        near = np.hypot(x[:, None] - self.bumps[None, :, 0], z[:, None] - self.bumps[None, :, 1])
+        turn = np.abs(_angle_diff(heading[:, None], self.bumps[None, :, 2]))
+        return np.asarray(np.any((near < 0.15) & (turn < 20.0), axis=1))
 
     def logits(
         self,
@@ -120,10 +142,9 @@ class HeuristicPolicy:
             lg[:, MOVE] -= 3.0
             lg[:, ROT_L] += 1.5
             lg[:, ROT_R] += 1.5
-        if t == 0 and self.recent_bumps:
-            lg[:, MOVE] -= min(self.recent_bumps, 3) * 1.0
-            if self.last_turn >= 0:
-                lg[:, self.last_turn] += 2.0
+        if t == 0 and self.last_turn >= 0:
+            lg[:, self.last_turn] += 1.0 + min(self.recent_bumps, 3) * 0.5
+        lg[:, MOVE] -= 4.0 * self._known_blocked(x, z, heading)
         if self.goal is None:
             return self._explore(lg, x, z, heading)
         gx, gy, gz = self.goal
@@ -131,9 +152,12 @@ class HeuristicPolicy:
         bearing = np.mod(np.rad2deg(np.arctan2(gx - x, gz - z)), 360.0)
         err = _angle_diff(bearing, heading)  # > 0: the goal is to the right
         aligned = np.cos(np.deg2rad(np.clip(err, -90, 90)))
-        lg[:, MOVE] += 2.5 * aligned - 1.5 * (np.abs(err) > 30)
-        lg[:, ROT_R] += np.clip(err / 20.0, -2.0, 2.5)
-        lg[:, ROT_L] += np.clip(-err / 20.0, -2.0, 2.5)
+        # Stuck in one place for several steps, a reflecting model stops insisting on the
+        # straight line to the goal and considers turning away from it.
+        pull = 1.0 / (1.0 + self.stuck / 3.0)
+        lg[:, MOVE] += pull * (2.5 * aligned - 1.5 * (np.abs(err) > 30))
+        lg[:, ROT_R] += pull * np.clip(err / 20.0, -2.0, 2.5)
+        lg[:, ROT_L] += pull * np.clip(-err / 20.0, -2.0, 2.5)
         near = dist < REACH_M
         lg[near, MOVE] -= 2.0
         if self.pickup:

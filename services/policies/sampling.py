@@ -20,7 +20,7 @@ def nucleus_probs(
     T = 0 is greedy (all mass on the argmax). The nucleus is the smallest set of the most
     probable tokens whose mass reaches top_p, as in Holtzman et al. (2020).
     """
-    k, v = logits.shape
+    k, _v = logits.shape
     if temperature <= 0.0:
         out = np.zeros_like(logits)
         out[np.arange(k), np.argmax(logits, axis=1)] = 1.0

@@ -18,21 +18,31 @@ from numpy.typing import NDArray
 
 from services.common.actions import HEADINGS, MOVE_STEP_M, ROTATE_STEP_DEG
 from services.sim.paths import DistanceField
+from services.sim.physics import first_blocker
+from services.sim.scene import AGENT_RADIUS_M
 
 _HEADINGS_DEG = np.arange(HEADINGS) * ROTATE_STEP_DEG
-_DIRS = np.stack(
-    [np.sin(np.deg2rad(_HEADINGS_DEG)), np.cos(np.deg2rad(_HEADINGS_DEG))], axis=1
-)
+_DIRS = np.stack([np.sin(np.deg2rad(_HEADINGS_DEG)), np.cos(np.deg2rad(_HEADINGS_DEG))], axis=1)
 
 
 def actions_to_goal(
-    field: DistanceField, xz: NDArray[np.float64], heading_deg: NDArray[np.float64]
+    field: DistanceField,
+    xz: NDArray[np.float64],
+    heading_deg: NDArray[np.float64],
+    boxes: NDArray[np.float64],
 ) -> NDArray[np.float64]:
-    """(P,) estimated actions to the goal region for P poses; inf where unreachable."""
+    """(P,) estimated actions to the goal region for P poses; inf where unreachable.
+
+    `boxes` are the blocking footprints: a heading counts only if its move is free by the
+    simulator's own exact test (the distance grid alone is coarser than that test).
+    """
     xz = np.asarray(xz, dtype=np.float64).reshape(-1, 2)
     heading = np.asarray(heading_deg, dtype=np.float64).reshape(-1)
     here = field.at(xz)
-    nxt = field.at(xz[:, None, :] + MOVE_STEP_M * _DIRS[None, :, :])  # (P, 24)
+    ahead = xz[:, None, :] + MOVE_STEP_M * _DIRS[None, :, :]  # (P, 24, 2)
+    nxt = field.at(ahead)
+    blocked = first_blocker(ahead.reshape(-1, 2), boxes, AGENT_RADIUS_M).reshape(nxt.shape) >= 0
+    nxt = np.where(blocked, np.inf, nxt)
     turn = np.abs((_HEADINGS_DEG[None, :] - heading[:, None] + 180.0) % 360.0 - 180.0)
     via = np.round(turn / ROTATE_STEP_DEG) + 1.0 + nxt / MOVE_STEP_M
     best = np.min(via, axis=1)

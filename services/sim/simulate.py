@@ -73,10 +73,13 @@ class RolloutSimulator:
         goal = _goal_position(belief)
         if goal is None:
             return None
-        field = self.field(layout_for(belief.scene.name), (goal[0], goal[2]))
+        layout = layout_for(belief.scene.name)
+        field = self.field(layout, (goal[0], goal[2]))
         k = np.arange(poses.shape[0])
         ends = np.stack([poses[:, 0, :], poses[k, lengths, :]], axis=1)
-        cost = actions_to_goal(field, ends[..., :2].reshape(-1, 2), ends[..., 2].reshape(-1))
+        cost = actions_to_goal(
+            field, ends[..., :2].reshape(-1, 2), ends[..., 2].reshape(-1), layout.blocking_array
+        )
         return cost.reshape(-1, 2)
 
     def goal_distances(self, belief: Belief, xz: np.ndarray) -> np.ndarray | None:

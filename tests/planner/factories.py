@@ -8,7 +8,8 @@ import numpy as np
 
 from services.common.schemas.plan import PlanRequest
 from services.common.schemas.rollout import CollisionEvent, Trajectory
-from services.sim.physics import bearing_deg, segment_hits_boxes
+from services.sim.physics import bearing_deg, first_blocker, segment_hits_boxes
+from services.sim.scene import AGENT_RADIUS_M
 from services.sim.scenes import load_scene
 
 
@@ -68,7 +69,7 @@ def easy_start(scene_name: str, seed: int = 0) -> tuple[str, dict[str, float]]:
             start = reach[i : i + 1]
             # The corridor must be clear for the agent's width, not just a line.
             end = start + (goal - start) * ((d[i] - 0.45) / d[i])
-            clear = True
+            clear = bool(first_blocker(end, boxes, AGENT_RADIUS_M)[0] < 0)
             for off in (-0.22, 0.0, 0.22):
                 n = np.array([[-(goal - start)[0, 1], (goal - start)[0, 0]]]) / d[i]
                 if segment_hits_boxes(start + off * n, end + off * n, boxes).any():
@@ -76,7 +77,9 @@ def easy_start(scene_name: str, seed: int = 0) -> tuple[str, dict[str, float]]:
             if clear:
                 heading = float(np.round(bearing_deg(start[0], goal[0]) / 15.0) * 15.0 % 360)
                 return obj.object_type, {
-                    "x": float(start[0, 0]), "z": float(start[0, 1]),
-                    "rotation": heading, "horizon": 0.0,
+                    "x": float(start[0, 0]),
+                    "z": float(start[0, 1]),
+                    "rotation": heading,
+                    "horizon": 0.0,
                 }
     raise AssertionError(f"no easy start in {scene_name}")

@@ -12,11 +12,24 @@ async def test_plan_answers_with_a_valid_action(http: httpx.AsyncClient) -> None
     r = await http.post("/plan", json=plan_body())
     assert r.status_code == 200, r.text
     body = r.json()
-    assert body["action"] in {"MoveAhead", "RotateLeft", "RotateRight", "LookUp", "LookDown",
-                              "PickupObject", "PutObject"}
+    assert body["action"] in {
+        "MoveAhead",
+        "RotateLeft",
+        "RotateRight",
+        "LookUp",
+        "LookDown",
+        "PickupObject",
+        "PutObject",
+    }
     assert body["action"] == body["sequence"][0]
     assert len(body["candidates"]) == 6
-    assert set(body["timing"]) >= {"perceive_ms", "propose_ms", "simulate_ms", "score_ms", "total_ms"}
+    assert set(body["timing"]) >= {
+        "perceive_ms",
+        "propose_ms",
+        "simulate_ms",
+        "score_ms",
+        "total_ms",
+    }
     assert body["version"]
 
 

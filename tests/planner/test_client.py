@@ -40,8 +40,13 @@ def test_full_episode_over_http_reaches_an_easy_goal(live_server: str) -> None:
     target, start = easy_start("FloorPlan201")
     with PlannerClient(live_server) as client:
         run = run_episode(
-            client.plan, scene="FloorPlan201", placement_seed=0, target_type=target,
-            start=start, seed=42, max_steps=40,
+            client.plan,
+            scene="FloorPlan201",
+            placement_seed=0,
+            target_type=target,
+            start=start,
+            seed=42,
+            max_steps=40,
         )
     assert run.success, [s.action for s in run.log]
     assert run.steps <= 40

@@ -5,7 +5,7 @@ import time
 import pytest
 
 from services.common.schemas.plan import Method
-from services.planner.core import Planner, PlanError, embedded_planner
+from services.planner.core import PlanError, Planner, embedded_planner
 from services.planner.executors.local import LocalExecutor
 from tests.planner.factories import plan_request
 
@@ -58,8 +58,10 @@ async def test_random_ignores_scores(counting: tuple[Planner, CountingExecutor])
     assert len(chosen) > 1  # the pick varies with the seed, not with any score
 
 
-async def test_counterfactual_picks_the_best_scored(counting: tuple[Planner, CountingExecutor]) -> None:
-    planner, ex = counting
+async def test_counterfactual_picks_the_best_scored(
+    counting: tuple[Planner, CountingExecutor],
+) -> None:
+    planner, _ex = counting
     resp = await planner.plan(plan_request(K=10))
     scores = [c.score for c in resp.candidates]
     assert all(s is not None for s in scores)
@@ -67,7 +69,9 @@ async def test_counterfactual_picks_the_best_scored(counting: tuple[Planner, Cou
     assert resp.timing.total_ms >= resp.timing.simulate_ms
 
 
-async def test_identical_candidates_are_simulated_once(counting: tuple[Planner, CountingExecutor]) -> None:
+async def test_identical_candidates_are_simulated_once(
+    counting: tuple[Planner, CountingExecutor],
+) -> None:
     planner, ex = counting
     # At a very low temperature almost every sample is the same sequence.
     resp = await planner.plan(plan_request(K=16, temperature=0.01))
@@ -77,7 +81,9 @@ async def test_identical_candidates_are_simulated_once(counting: tuple[Planner, 
     assert resp.rollouts == len(distinct)
 
 
-async def test_heuristic_only_uses_uniform_candidates(counting: tuple[Planner, CountingExecutor]) -> None:
+async def test_heuristic_only_uses_uniform_candidates(
+    counting: tuple[Planner, CountingExecutor],
+) -> None:
     planner, _ = counting
     resp = await planner.plan(plan_request(method="heuristic_only", K=8))
     lps = {round(c.logprob, 9) for c in resp.candidates}
@@ -117,9 +123,7 @@ async def test_a_missed_deadline_is_flagged_and_still_answered() -> None:
 
 async def test_unknown_scene_is_a_plan_error() -> None:
     with pytest.raises(PlanError) as err:
-        await embedded_planner(LocalExecutor(0)).plan(
-            plan_request(scene={"name": "FloorPlan999"})
-        )
+        await embedded_planner(LocalExecutor(0)).plan(plan_request(scene={"name": "FloorPlan999"}))
     assert err.value.field == "scene.name"
 
 

@@ -51,24 +51,34 @@ def test_exploration_counts_cells_not_in_history() -> None:
 
 @pytest.mark.parametrize(
     ("ablation", "term"),
-    [("collision", "collision"), ("goal", "goal_progress"),
-     ("likelihood", "likelihood"), ("exploration", "exploration")],
+    [
+        ("collision", "collision"),
+        ("goal", "goal_progress"),
+        ("likelihood", "likelihood"),
+        ("exploration", "exploration"),
+    ],
 )
 def test_each_ablation_removes_exactly_its_term(ablation: str, term: str) -> None:
     t = score_terms(
-        trajectory(collisions=[0.5], distances=[3, 2.75, 2.5, 2.5, 2.5, 2.5], cells=[(0, 0), (5, 5)]),
+        trajectory(
+            collisions=[0.5], distances=[3, 2.75, 2.5, 2.5, 2.5, 2.5], cells=[(0, 0), (5, 5)]
+        ),
         math.log(0.6),
         {(0, 0)},
     )
     w = Weights(**{ablation: 0.0})
     full = total_score(t, FULL)
     sign = -1.0 if term == "collision" else 1.0
-    assert total_score(t, w) == pytest.approx(full - sign * getattr(FULL, ablation) * getattr(t, term))
+    assert total_score(t, w) == pytest.approx(
+        full - sign * getattr(FULL, ablation) * getattr(t, term)
+    )
 
 
 def test_without_the_collision_weight_a_colliding_shortcut_wins() -> None:
     """The ablation changes the decision, not only the number."""
-    shortcut = score_terms(trajectory(collisions=[1.0, 1.0], distances=[3, 2.5, 2.5, 2.5, 2.5, 2.0]), -1.0, set())
+    shortcut = score_terms(
+        trajectory(collisions=[1.0, 1.0], distances=[3, 2.5, 2.5, 2.5, 2.5, 2.0]), -1.0, set()
+    )
     detour = score_terms(trajectory(distances=[3, 3, 2.9, 2.8, 2.7, 2.6]), -1.0, set())
     assert total_score(detour, FULL) > total_score(shortcut, FULL)
     no_collision = Weights(collision=0.0)

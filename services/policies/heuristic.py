@@ -222,8 +222,7 @@ def sample_sequences(
     z = np.full(k, s.position.z)
     heading = np.full(k, float(s.rotation) % 360.0)
     horizon = np.full(k, float(s.horizon))
-    rngs = [np.random.default_rng(np.random.SeedSequence([request.seed, i, 11])) for i in range(k)]
-    u = np.stack([r.random(h) for r in rngs]).reshape(k, h)
+    u = np.random.default_rng(np.random.SeedSequence([request.seed, 11])).random((k, h))
     actions = np.empty((k, h), dtype=np.int64)
     logps = np.empty((k, h))
     prev = np.full(k, -1, dtype=np.int64)

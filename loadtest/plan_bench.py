@@ -1,0 +1,126 @@
+"""`foresight bench plan`: per-step latency of counterfactual K=10, H=5.
+
+The same recorded requests (closed-loop steps of real episodes) are planned twice in one run:
+by the planning core in-process, and over HTTP against `foresight serve` started as a
+separate process on loopback. Medians and p99 over all steps.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+from typing import Any
+
+import httpx
+
+from clients.agent.client import PlannerClient
+from clients.agent.loop import run_episode
+from services.cli.demo import free_port
+from services.common.schemas.plan import PlanRequest, PlanResponse
+from services.planner.core import embedded_planner
+from services.planner.executors.local import LocalExecutor
+
+EPISODES = (
+    ("FloorPlan201", "TeddyBear"),
+    ("FloorPlan1", "Apple"),
+    ("FloorPlan301", "Pillow"),
+    ("FloorPlan401", "Bottle"),
+    ("FloorPlan203", "Laptop"),
+    ("FloorPlan11", "Cup"),
+)
+
+
+def percentile(xs: list[float], q: float) -> float:
+    s = sorted(xs)
+    return s[min(len(s) - 1, int(round(q / 100 * (len(s) - 1))))]
+
+
+def record_requests(n: int) -> list[PlanRequest]:
+    """Closed-loop episodes in-process; every request the agent sent is kept."""
+    planner = embedded_planner(LocalExecutor(workers=0))
+    loop = asyncio.new_event_loop()
+    out: list[PlanRequest] = []
+
+    def plan(req: PlanRequest) -> PlanResponse:
+        out.append(req)
+        return loop.run_until_complete(planner.plan(req))
+
+    i = 0
+    while len(out) < n:
+        scene, target = EPISODES[i % len(EPISODES)]
+        run_episode(plan, scene=scene, placement_seed=i // len(EPISODES), target_type=target,
+                    seed=i, k=10, h=5, max_steps=100)
+        i += 1
+    loop.close()
+    return out[:n]
+
+
+def time_inprocess(requests: list[PlanRequest]) -> list[float]:
+    planner = embedded_planner(LocalExecutor(workers=0))
+    loop = asyncio.new_event_loop()
+    times = []
+    for req in requests:
+        t0 = time.perf_counter()
+        loop.run_until_complete(planner.plan(req))
+        times.append((time.perf_counter() - t0) * 1000)
+    loop.close()
+    return times
+
+
+def time_http(requests: list[PlanRequest], workers: int) -> list[float]:
+    port = free_port()
+    cmd = [sys.executable, "-m", "services.cli.main", "serve", "--port", str(port),
+           "--workers", str(workers)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    url = f"http://127.0.0.1:{port}"
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            try:
+                if httpx.get(url + "/readyz", timeout=1).status_code == 200:
+                    break
+            except httpx.HTTPError:
+                time.sleep(0.1)
+        else:
+            raise RuntimeError("foresight serve did not become ready")
+        times = []
+        with PlannerClient(url, timeout_s=30) as client:
+            for req in requests[:20]:
+                client.plan(req)  # warm-up: pool processes, scene caches
+            for req in requests:
+                t0 = time.perf_counter()
+                client.plan(req)
+                times.append((time.perf_counter() - t0) * 1000)
+        return times
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
+
+
+def run_plan_bench(steps: int = 500, as_json: bool = False) -> int:
+    requests = record_requests(steps)
+    time_inprocess(requests[:20])  # warm caches
+    inproc = time_inprocess(requests)
+    http_inline = time_http(requests, workers=0)
+    http_pool = time_http(requests, workers=2)
+    out: dict[str, Any] = {
+        "steps": len(requests),
+        "inprocess_p50_ms": statistics.median(inproc),
+        "inprocess_p99_ms": percentile(inproc, 99),
+        "http_p50_ms": statistics.median(http_inline),
+        "http_p99_ms": percentile(http_inline, 99),
+        "http_pool2_p50_ms": statistics.median(http_pool),
+        "http_pool2_p99_ms": percentile(http_pool, 99),
+    }
+    out["http_over_inprocess_ratio"] = out["http_p50_ms"] / out["inprocess_p50_ms"]
+    for key, value in out.items():
+        print(f"{key:>26}: {value:.3f}" if isinstance(value, float) else f"{key:>26}: {value}")
+    if as_json:
+        print(json.dumps(out))
+    return 0

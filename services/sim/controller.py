@@ -213,16 +213,16 @@ class Controller:
         return self._event(action.value, report, report.success, _message(report, name))
 
     # --- non-kernel actions --------------------------------------------------------------
-    def _do_Pass(self) -> Event:  # noqa: N802
+    def _do_Pass(self) -> Event:
         return self._event("Pass", None, True, "")
 
-    def _do_Done(self) -> Event:  # noqa: N802
+    def _do_Done(self) -> Event:
         return self._event("Done", None, True, "")
 
-    def _do_Teleport(self, **kw: Any) -> Event:  # noqa: N802
+    def _do_Teleport(self, **kw: Any) -> Event:
         return self._teleport("Teleport", kw)
 
-    def _do_TeleportFull(self, **kw: Any) -> Event:  # noqa: N802
+    def _do_TeleportFull(self, **kw: Any) -> Event:
         return self._teleport("TeleportFull", kw)
 
     def _teleport(self, name: str, kw: dict[str, Any]) -> Event:
@@ -248,14 +248,14 @@ class Controller:
             name, None, False, f"{name} failed: ({x:.3f}, {z:.3f}) is not a free position"
         )
 
-    def _do_GetReachablePositions(self, **kw: Any) -> Event:  # noqa: N802
+    def _do_GetReachablePositions(self, **kw: Any) -> Event:
         reach = self.reachable_positions(seed_xz=(self.world.x, self.world.z))
         from services.sim.scene import AGENT_Y_M
 
         ret = [{"x": float(x), "y": AGENT_Y_M, "z": float(z)} for x, z in reach]
         return self._event("GetReachablePositions", None, True, "", action_return=ret)
 
-    def _do_InitialRandomSpawn(self, randomSeed: int = 0, **kw: Any) -> Event:  # noqa: N802, N803
+    def _do_InitialRandomSpawn(self, randomSeed: int = 0, **kw: Any) -> Event:
         if not isinstance(randomSeed, int):
             raise ValueError("randomSeed must be an integer")
         pose = (self.world.x, self.world.z, self.world.heading, self.world.horizon)
@@ -265,7 +265,7 @@ class Controller:
         self._build_world(pose)
         return self._event("InitialRandomSpawn", None, True, "")
 
-    def _do_SetObjectPoses(self, objectPoses: list[dict[str, Any]] | None = None) -> Event:  # noqa: N802, N803
+    def _do_SetObjectPoses(self, objectPoses: list[dict[str, Any]] | None = None) -> Event:
         if not isinstance(objectPoses, list):
             raise ValueError("SetObjectPoses requires objectPoses, a list of dicts")
         for pose in objectPoses:
@@ -277,9 +277,7 @@ class Controller:
         return self._event("SetObjectPoses", None, True, "")
 
     # --- helpers -------------------------------------------------------------------------
-    def reachable_positions(
-        self, seed_xz: tuple[float, float] | None
-    ) -> np.ndarray:
+    def reachable_positions(self, seed_xz: tuple[float, float] | None) -> np.ndarray:
         """Lattice points (gridSize apart) the agent fits at, connected to seed_xz (or all)."""
         g = float(self.initialization_parameters["gridSize"])
         bx = self.scene.layout.bounds
@@ -293,11 +291,15 @@ class Controller:
         pts = np.stack([gx.ravel(), gz.ravel()], axis=1)
         # reset() asks for reachable positions before the new scene's world exists
         world = getattr(self, "world", None)
-        statics = world.statics if world is not None and world.scene is self.scene else (
-            Statics.from_scene(self.scene)
+        statics = (
+            world.statics
+            if world is not None and world.scene is self.scene
+            else (Statics.from_scene(self.scene))
         )
         free = first_blocker(pts, statics.boxes, statics.radius) < 0
-        free &= (pts[:, 0] > bx[0]) & (pts[:, 0] < bx[2]) & (pts[:, 1] > bx[1]) & (pts[:, 1] < bx[3])
+        free &= (
+            (pts[:, 0] > bx[0]) & (pts[:, 0] < bx[2]) & (pts[:, 1] > bx[1]) & (pts[:, 1] < bx[3])
+        )
         grid = free.reshape(gx.shape)
         if seed_xz is None:
             return np.asarray(pts[free])
@@ -311,7 +313,12 @@ class Controller:
             i, j = queue.popleft()
             for di, dj in ((1, 0), (-1, 0), (0, 1), (0, -1)):
                 a, b = i + di, j + dj
-                if 0 <= a < grid.shape[0] and 0 <= b < grid.shape[1] and grid[a, b] and not seen[a, b]:
+                if (
+                    0 <= a < grid.shape[0]
+                    and 0 <= b < grid.shape[1]
+                    and grid[a, b]
+                    and not seen[a, b]
+                ):
                     seen[a, b] = True
                     queue.append((a, b))
         return np.stack([gx[seen], gz[seen]], axis=1)

@@ -43,6 +43,15 @@ async def test_rediss_url_with_user_and_password() -> None:
         await client.aclose()
 
 
+async def test_rediss_certificate_options_from_the_query_string() -> None:
+    client = connect("rediss://h:6380/0?ssl_cert_reqs=required&ssl_ca_certs=/etc/ca.pem")
+    try:
+        kw = client.connection_pool.connection_kwargs
+        assert (kw["ssl_cert_reqs"], kw["ssl_ca_certs"]) == ("required", "/etc/ca.pem")
+    finally:
+        await client.aclose()
+
+
 def test_settings_reject_other_schemes() -> None:
     with pytest.raises(ValueError, match="redis_url"):
         _settings("http://127.0.0.1:6379")

@@ -84,6 +84,17 @@ class RedisExecutor:
             fallback=fallback,
         )
 
+    async def warm_up(self) -> None:
+        """Open a connection now, and start the fallback's processes. A planner may start
+        before Redis does, so an unreachable Redis is logged here, not raised."""
+        warm = getattr(self._fallback, "warm_up", None)
+        if warm is not None:
+            await warm()
+        try:
+            await self._redis.ping()
+        except (RedisError, OSError) as e:
+            log.warning("%s; plans will answer 503 until it is back", self._describe(e))
+
     async def run(
         self,
         belief: Belief,

@@ -178,7 +178,11 @@ class World:
     def teleport(self, x: float, z: float, heading: float, horizon: float) -> bool:
         """Move the agent if the target pose is free; return whether it moved."""
         xz = np.array([[x, z]], dtype=np.float64)
-        if first_blocker(xz, self.statics.boxes, self.statics.radius)[0] >= 0:
+        bx = self.scene.layout.bounds
+        r = self.statics.radius
+        if not (bx[0] + r <= x <= bx[2] - r and bx[1] + r <= z <= bx[3] - r):
+            return False  # outside the room, beyond its walls
+        if first_blocker(xz, self.statics.boxes, r)[0] >= 0:
             return False
         if not -30.0 <= horizon <= 60.0:
             return False

@@ -75,5 +75,13 @@ async def test_no_live_worker_fails_fast(executor: RedisExecutor, belief: Belief
     assert time.perf_counter() - t0 < 0.5
 
 
+async def test_past_deadline_queues_nothing(
+    executor: RedisExecutor, belief: Belief, aredis: Redis, keys: QueueKeys
+) -> None:
+    result = await executor.run(belief, make_candidates(3), 1, now_ms() - 1)
+    assert result.missing == [0, 1, 2] and result.degraded == ["rollout_deadline"]
+    assert not await aredis.exists(keys.stream)
+
+
 async def _workers(executor: RedisExecutor, n: int) -> bool:
     return bool((await executor.status())["workers"] == n)

@@ -115,6 +115,9 @@ class RedisExecutor:
         t0 = time.perf_counter()
         if not candidates:
             return ExecutorResult({}), QueueTiming(0.0, 0.0, 0.0, 0)
+        if deadline_unix_ms <= time.time() * 1000.0:  # nothing could arrive: queue nothing
+            late = ExecutorResult({}, [c.index for c in candidates], ["rollout_deadline"])
+            return late, QueueTiming(0.0, 0.0, 0.0, 0)
         request_id = uuid.uuid4().hex
         jobs = [
             RolloutJob(

@@ -4,7 +4,7 @@
 # Scale by running more containers (one consumer each), on as many machines as you like.
 FROM python:3.11-slim AS build
 WORKDIR /src
-COPY pyproject.toml ./
+COPY pyproject.toml README.md ./
 COPY services ./services
 COPY clients ./clients
 COPY loadtest ./loadtest

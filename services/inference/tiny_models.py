@@ -194,3 +194,29 @@ def build_tiny_models(out: Path, seed: int = 0) -> TinyModelPaths:
     return TinyModelPaths(
         llava=build_llava(out / LLAVA_DIR, seed), detr=build_detr(out / DETR_DIR, seed)
     )
+
+
+def export_for_vllm(src: Path, dst: Path) -> Path:
+    """A copy of a tiny LLaVA whose vision weights use the key layout vLLM's loader expects.
+
+    transformers 5.x saves the CLIP tower as `vision_tower.embeddings...`; vLLM 0.32 looks for
+    `vision_tower.vision_model.embeddings...` (shared/notes/vllm-cpu.md).
+    """
+    import shutil
+
+    from safetensors.torch import load_file, save_file
+
+    if dst.exists():
+        shutil.rmtree(dst)
+    shutil.copytree(src, dst)
+    weights = load_file(str(src / "model.safetensors"))
+    renamed = {
+        (
+            "vision_tower.vision_model." + k[len("vision_tower.") :]
+            if k.startswith("vision_tower.") and not k.startswith("vision_tower.vision_model.")
+            else k
+        ): v
+        for k, v in weights.items()
+    }
+    save_file(renamed, str(dst / "model.safetensors"), metadata={"format": "pt"})
+    return dst

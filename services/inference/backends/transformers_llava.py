@@ -153,6 +153,29 @@ class TransformersLlavaProposer:
         texts = self.tokenizer.batch_decode(generated, skip_special_tokens=True)
         return Generation(inputs, sequences, prompt_length, grammar, token_logprobs, texts)
 
+    def score_texts(self, request: ProposeRequest, texts: list[str]) -> list[float]:
+        """Teacher-forced log-likelihood of given answers (+ EOS) under the same grammar mask.
+
+        Used to check other backends (vLLM) against this one on the same checkpoint.
+        """
+        inputs = self.encode(request)
+        n = int(inputs["input_ids"].shape[1])
+        extra = {k: v for k, v in inputs.items() if k not in ("input_ids", "attention_mask")}
+        grammar = self.grammar_processor(request.h, n)
+        out: list[float] = []
+        for text in texts:
+            answer = [*self.tokenizer.encode(text, add_special_tokens=False), self.eos_id]
+            ids = torch.cat(
+                [inputs["input_ids"], torch.tensor([answer], device=self.device)], dim=1
+            )
+            with self._lock, torch.inference_mode():
+                logits = self.model(
+                    input_ids=ids, attention_mask=torch.ones_like(ids), **extra
+                ).logits
+            step_logits = logits[:, n - 1 : -1].float()
+            out.append(float(sequence_logprobs(grammar, ids, step_logits, n).sum()))
+        return out
+
     def propose_sync(self, request: ProposeRequest) -> ProposeResponse:
         start = time.perf_counter()
         gen = self.generate(request)

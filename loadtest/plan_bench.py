@@ -37,7 +37,7 @@ EPISODES = (
 
 def percentile(xs: list[float], q: float) -> float:
     s = sorted(xs)
-    return s[min(len(s) - 1, int(round(q / 100 * (len(s) - 1))))]
+    return s[min(len(s) - 1, round(q / 100 * (len(s) - 1)))]
 
 
 def record_requests(n: int) -> list[PlanRequest]:
@@ -53,8 +53,16 @@ def record_requests(n: int) -> list[PlanRequest]:
     i = 0
     while len(out) < n:
         scene, target = EPISODES[i % len(EPISODES)]
-        run_episode(plan, scene=scene, placement_seed=i // len(EPISODES), target_type=target,
-                    seed=i, k=10, h=5, max_steps=100)
+        run_episode(
+            plan,
+            scene=scene,
+            placement_seed=i // len(EPISODES),
+            target_type=target,
+            seed=i,
+            k=10,
+            h=5,
+            max_steps=100,
+        )
         i += 1
     loop.close()
     return out[:n]
@@ -74,10 +82,22 @@ def time_inprocess(requests: list[PlanRequest]) -> list[float]:
 
 def time_http(requests: list[PlanRequest], workers: int) -> list[float]:
     port = free_port()
-    cmd = [sys.executable, "-m", "services.cli.main", "serve", "--port", str(port),
-           "--workers", str(workers)]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    cmd = [
+        sys.executable,
+        "-m",
+        "services.cli.main",
+        "serve",
+        "--port",
+        str(port),
+        "--workers",
+        str(workers),
+    ]
+    proc = subprocess.Popen(
+        cmd,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
     url = f"http://127.0.0.1:{port}"
     try:
         deadline = time.monotonic() + 60

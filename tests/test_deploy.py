@@ -31,6 +31,8 @@ def test_compose_names_the_four_services_and_existing_dockerfiles() -> None:
 def test_docker_compose_validates_the_file() -> None:
     out = subprocess.run(
         ["docker-compose", "-f", str(ROOT / "compose.yaml"), "config", "-q"],
-        capture_output=True, text=True, timeout=60,
+        capture_output=True,
+        text=True,
+        timeout=60,
     )
     assert out.returncode == 0, out.stderr

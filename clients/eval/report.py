@@ -143,9 +143,11 @@ def render(
     for c in suite.configs:
         rows = groups.get(c.name) or []
         if rows:
-            b = breakdown(rows)
-            n = sum(b.values())
-            lines.append(f"| {c.name} | {n} | " + " | ".join(str(b[k]) for k in CATEGORIES) + " |")
+            counts = breakdown(rows)
+            n = sum(counts.values())
+            lines.append(
+                f"| {c.name} | {n} | " + " | ".join(str(counts[k]) for k in CATEGORIES) + " |"
+            )
     lines += [
         "",
         "Paper: of 37 failures with K=10, 40.5% simulation mismatch, 27.0% insufficient horizon, "

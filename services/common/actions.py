@@ -35,7 +35,7 @@ ROTATE_STEP_DEG: Final = 15.0
 LOOK_STEP_DEG: Final = 15.0
 HORIZON_MIN_DEG: Final = -30.0
 HORIZON_MAX_DEG: Final = 60.0
-HEADINGS: Final = int(round(360.0 / ROTATE_STEP_DEG))  # 24 headings on the lattice
+HEADINGS: Final = round(360.0 / ROTATE_STEP_DEG)  # 24 headings on the lattice
 
 
 def parse_action(name: str) -> Action:

@@ -86,6 +86,7 @@ class Controller:
         self.initialization_parameters.update(params)
         self._validate_init()
         self._renderer: Any = None
+        self.scene: Scene
         self.last_event: Event
         # The kernel's report of the last navigation/interaction step (severity, grasp, drop),
         # for callers that need more than the metadata (the ai2thor bridge).
@@ -303,7 +304,7 @@ class Controller:
         grid = free.reshape(gx.shape)
         if seed_xz is None:
             return np.asarray(pts[free])
-        start = (int(round((seed_xz[0] - xs[0]) / g)), int(round((seed_xz[1] - zs[0]) / g)))
+        start = (round((seed_xz[0] - xs[0]) / g), round((seed_xz[1] - zs[0]) / g))
         seen = np.zeros_like(grid)
         if not (0 <= start[0] < grid.shape[0] and 0 <= start[1] < grid.shape[1]) or not grid[start]:
             return np.asarray(pts[free])

@@ -36,7 +36,7 @@ class Event:
         return self._images[1]
 
     @cached_property
-    def instance_detections2D(self) -> dict[str, tuple[int, int, int, int]] | None:  # noqa: N802
+    def instance_detections2D(self) -> dict[str, tuple[int, int, int, int]] | None:
         """objectId -> (x1, y1, x2, y2) pixel box, when renderInstanceSegmentation=True."""
         boxes = self._images[2]
         if boxes is None:

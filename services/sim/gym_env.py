@@ -28,7 +28,7 @@ BOUND = 100.0  # metres; every scene fits well inside
 
 
 class ObjectNavEnv(gym.Env[dict[str, Any], np.int64]):
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 2}  # noqa: RUF012 (gymnasium API)
 
     def __init__(
         self,
@@ -78,9 +78,9 @@ class ObjectNavEnv(gym.Env[dict[str, Any], np.int64]):
             seed=int(rng.integers(2**31)),
         )
         types = sorted({o.object_type for o in c.scene.objects})
-        target = options.get("target_type") or self.fixed_target or types[
-            int(rng.integers(len(types)))
-        ]
+        target = (
+            options.get("target_type") or self.fixed_target or types[int(rng.integers(len(types)))]
+        )
         if target not in types:
             raise ValueError(f"{target!r} is not placed in {self.scene_name}")
         self.target = target
@@ -88,16 +88,29 @@ class ObjectNavEnv(gym.Env[dict[str, Any], np.int64]):
             [[o.x, o.z] for o in c.scene.objects if o.object_type == target], dtype=np.float64
         )
         reach = c.reachable_positions(seed_xz=(c.world.x, c.world.z))
-        far = reach[np.min(np.hypot(reach[:, None, 0] - self._targets[None, :, 0],
-                                    reach[:, None, 1] - self._targets[None, :, 1]), axis=1) > 1.0]
+        far = reach[
+            np.min(
+                np.hypot(
+                    reach[:, None, 0] - self._targets[None, :, 0],
+                    reach[:, None, 1] - self._targets[None, :, 1],
+                ),
+                axis=1,
+            )
+            > 1.0
+        ]
         pool = far if len(far) else reach
         start = options.get("start")
         if start is None:
             p = pool[int(rng.integers(len(pool)))]
-            start = {"x": float(p[0]), "z": float(p[1]),
-                     "rotation": float(rng.integers(24) * 15.0), "horizon": 0.0}
-        if not c.world.teleport(start["x"], start["z"], start.get("rotation", 0.0),
-                                start.get("horizon", 0.0)):
+            start = {
+                "x": float(p[0]),
+                "z": float(p[1]),
+                "rotation": float(rng.integers(24) * 15.0),
+                "horizon": 0.0,
+            }
+        if not c.world.teleport(
+            start["x"], start["z"], start.get("rotation", 0.0), start.get("horizon", 0.0)
+        ):
             raise ValueError(f"start {start} is not a free pose")
         self._controller = c
         self._fields = [geodesic_field(c.scene.layout, t) for t in self._targets]
@@ -113,8 +126,10 @@ class ObjectNavEnv(gym.Env[dict[str, Any], np.int64]):
     def _success(self) -> bool:
         assert self._controller is not None
         w = self._controller.world
-        return bool(np.min(np.hypot(self._targets[:, 0] - w.x, self._targets[:, 1] - w.z))
-                    <= SUCCESS_RADIUS_M)
+        return bool(
+            np.min(np.hypot(self._targets[:, 0] - w.x, self._targets[:, 1] - w.z))
+            <= SUCCESS_RADIUS_M
+        )
 
     def _obs(self) -> dict[str, Any]:
         assert self._controller is not None
@@ -140,7 +155,9 @@ class ObjectNavEnv(gym.Env[dict[str, Any], np.int64]):
         w = c.world
         if a is Action.PICKUP:
             objs = [o for o in c.scene.objects if o.object_type == self.target]
-            kwargs["objectId"] = min(objs, key=lambda o: (o.x - w.x) ** 2 + (o.z - w.z) ** 2).object_id
+            kwargs["objectId"] = min(
+                objs, key=lambda o: (o.x - w.x) ** 2 + (o.z - w.z) ** 2
+            ).object_id
         elif a is Action.PUT:
             recs = c.scene.layout.receptacles
             if recs:
@@ -151,7 +168,9 @@ class ObjectNavEnv(gym.Env[dict[str, Any], np.int64]):
         self._steps += 1
         dist = self._distance()
         report = c.world.collisions[-1] if event.metadata["collided"] else None
-        reward = (self._last_dist - dist) if np.isfinite(dist) and np.isfinite(self._last_dist) else 0.0
+        reward = (
+            (self._last_dist - dist) if np.isfinite(dist) and np.isfinite(self._last_dist) else 0.0
+        )
         reward -= 0.01 + (0.1 * report.severity if report is not None else 0.0)
         self._last_dist = dist
         terminated = self._success()

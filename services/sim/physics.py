@@ -19,7 +19,7 @@ def circle_box_gap(xz: FloatArray, boxes: FloatArray) -> FloatArray:
     z = xz[:, 1:2]
     dx = np.maximum(np.maximum(boxes[None, :, 0] - x, 0.0), x - boxes[None, :, 2])
     dz = np.maximum(np.maximum(boxes[None, :, 1] - z, 0.0), z - boxes[None, :, 3])
-    return np.sqrt(dx * dx + dz * dz)
+    return np.asarray(np.sqrt(dx * dx + dz * dz))
 
 
 def first_blocker(xz: FloatArray, boxes: FloatArray, radius: float) -> IntArray:
@@ -54,7 +54,7 @@ def segment_hits_boxes(
     tmax = np.where(parallel, np.where(inside, np.inf, -np.inf), np.maximum(t1, t2))
     t_enter = np.max(tmin, axis=2)
     t_exit = np.min(tmax, axis=2)
-    return (t_enter <= t_exit) & (t_exit >= 0.0) & (t_enter <= 1.0)
+    return np.asarray((t_enter <= t_exit) & (t_exit >= 0.0) & (t_enter <= 1.0))
 
 
 def wrap_degrees(deg: FloatArray) -> FloatArray:

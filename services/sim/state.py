@@ -1,13 +1,13 @@
 """The paper's 12-number agent state S_t (section 2: pose, orientation, gripper, holdings).
 
-    index  meaning
-    0-2    agent position x, y, z in metres (world frame, y up)
-    3, 4   sin and cos of the yaw (0 faces +z, clockwise)
-    5      camera horizon / 90 degrees (positive looks down)
-    6      gripper closed: 1.0 while something is held, else 0.0
-    7      holding flag: 1.0 if the held object is a goal-category object, else 0.0
-    8      held object's category index + 1, divided by 16 (0.0 when nothing is held)
-    9-11   held object's position relative to the agent, metres (0.0 when nothing is held)
+index  meaning
+0-2    agent position x, y, z in metres (world frame, y up)
+3, 4   sin and cos of the yaw (0 faces +z, clockwise)
+5      camera horizon / 90 degrees (positive looks down)
+6      gripper closed: 1.0 while something is held, else 0.0
+7      holding flag: 1.0 if the held object is a goal-category object, else 0.0
+8      held object's category index + 1, divided by 16 (0.0 when nothing is held)
+9-11   held object's position relative to the agent, metres (0.0 when nothing is held)
 """
 
 from __future__ import annotations

@@ -114,7 +114,7 @@ class World:
         return float(p[0]), float(p[1]), float(p[2])
 
     def visible(self) -> np.ndarray:
-        return visible_mask(self.statics, self.state)[0]
+        return np.asarray(visible_mask(self.statics, self.state)[0])
 
     def object_index(self, object_id: str) -> int:
         try:

@@ -80,7 +80,9 @@ def test_a_blocked_move_keeps_the_pose_and_reports_severity(
 
 def test_failed_actions_never_raise_but_bad_arguments_do() -> None:
     c = controller(x=1.0, z=1.0)
-    assert c.step(action="PutObject", objectId="DiningTable|T").metadata["lastActionSuccess"] is False
+    assert (
+        c.step(action="PutObject", objectId="DiningTable|T").metadata["lastActionSuccess"] is False
+    )
     with pytest.raises(ValueError, match="Invalid action"):
         c.step(action="Fly")
     with pytest.raises(ValueError, match="requires objectId"):
@@ -102,8 +104,12 @@ def test_pickup_needs_the_object_in_view() -> None:
 
 def test_pickup_then_put_moves_the_object() -> None:
     for seed in range(40):  # grasps are stochastic: find a seed where the first try works
-        c = Controller(scene=known_room(), renderImage=False, seed=seed,
-                       agentPose={"x": 1.7, "z": 2.5, "rotation": 90.0, "horizon": 30.0})
+        c = Controller(
+            scene=known_room(),
+            renderImage=False,
+            seed=seed,
+            agentPose={"x": 1.7, "z": 2.5, "rotation": 90.0, "horizon": 30.0},
+        )
         e = c.step(action="PickupObject", objectId="Apple|T")
         if e.metadata["lastActionSuccess"]:
             break
@@ -119,7 +125,9 @@ def test_pickup_then_put_moves_the_object() -> None:
         assert apple["position"]["y"] == pytest.approx(0.75 + 0.04)
 
 
-def _kernel(k: int, held: int, pose: tuple[float, float, float, float]) -> tuple[Statics, BatchState]:
+def _kernel(
+    k: int, held: int, pose: tuple[float, float, float, float]
+) -> tuple[Statics, BatchState]:
     scene = known_room()
     statics = Statics.from_scene(scene)
     obj = np.array([[o.x, o.y, o.z] for o in scene.objects])
@@ -144,7 +152,10 @@ def test_grasp_probability_follows_the_sigmoid(x: float) -> None:
     statics, state = _kernel(n, -1, (x, 2.5, 90.0, 30.0))
     rng = np.random.default_rng(123)
     _, res = step(
-        statics, state, np.full(n, ACTION_INDEX[Action.PICKUP]), rng.random((n, 2)),
+        statics,
+        state,
+        np.full(n, ACTION_INDEX[Action.PICKUP]),
+        rng.random((n, 2)),
         targets=np.zeros(n, dtype=np.int64),
     )
     d = 2.08 - x - 0.2
@@ -164,7 +175,9 @@ def test_a_held_object_drops_five_percent_of_steps() -> None:
     n = 40000
     statics, state = _kernel(n, 0, (1.0, 1.0, 0.0, 0.0))
     _, res = step(
-        statics, state, np.full(n, ACTION_INDEX[Action.ROTATE_RIGHT]),
+        statics,
+        state,
+        np.full(n, ACTION_INDEX[Action.ROTATE_RIGHT]),
         np.random.default_rng(5).random((n, 2)),
     )
     rate = float((res.dropped == 0).mean())
@@ -174,8 +187,12 @@ def test_a_held_object_drops_five_percent_of_steps() -> None:
 
 def test_same_seed_same_world_different_seed_different_luck() -> None:
     def run(seed: int) -> list[bool]:
-        c = Controller(scene=known_room(), renderImage=False, seed=seed,
-                       agentPose={"x": 1.7, "z": 2.5, "rotation": 90.0, "horizon": 30.0})
+        c = Controller(
+            scene=known_room(),
+            renderImage=False,
+            seed=seed,
+            agentPose={"x": 1.7, "z": 2.5, "rotation": 90.0, "horizon": 30.0},
+        )
         out = []
         for _ in range(30):
             e = c.step(action="PickupObject", objectId="Apple|T")
@@ -190,8 +207,13 @@ def test_same_seed_same_world_different_seed_different_luck() -> None:
 
 def test_actuation_noise_perturbs_moves_reproducibly() -> None:
     def pos(seed: int) -> dict[str, float]:
-        c = Controller(scene=known_room(), renderImage=False, seed=seed, actuationNoise=True,
-                       agentPose={"x": 1.0, "z": 1.0})
+        c = Controller(
+            scene=known_room(),
+            renderImage=False,
+            seed=seed,
+            actuationNoise=True,
+            agentPose={"x": 1.0, "z": 1.0},
+        )
         for _ in range(4):
             e = c.step(action="MoveAhead")
         return dict(e.metadata["agent"]["position"])

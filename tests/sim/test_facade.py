@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import services.sim  # registers Foresight/ObjectNav-v0
+import services.sim  # noqa: F401  (registers Foresight/ObjectNav-v0)
 from services.common.actions import ACTION_INDEX, ACTIONS, Action
 from services.sim import Controller
 from services.sim.dynamics import Statics
@@ -18,40 +18,67 @@ from tests.sim.world_factory import known_room
 
 AGENT_KEYS = {"name", "position", "rotation", "cameraHorizon", "isStanding"}
 OBJECT_KEYS = {
-    "objectId", "objectType", "position", "rotation", "visible", "distance", "pickupable",
-    "isPickedUp", "receptacle", "axisAlignedBoundingBox", "name", "parentReceptacles",
+    "objectId",
+    "objectType",
+    "position",
+    "rotation",
+    "visible",
+    "distance",
+    "pickupable",
+    "isPickedUp",
+    "receptacle",
+    "axisAlignedBoundingBox",
+    "name",
+    "parentReceptacles",
 }
 TOP_KEYS = {
-    "agent", "objects", "lastActionSuccess", "errorMessage", "lastAction", "inventoryObjects",
-    "sceneName", "actionReturn", "collided", "collidedObjects", "screenWidth", "screenHeight",
+    "agent",
+    "objects",
+    "lastActionSuccess",
+    "errorMessage",
+    "lastAction",
+    "inventoryObjects",
+    "sceneName",
+    "actionReturn",
+    "collided",
+    "collidedObjects",
+    "screenWidth",
+    "screenHeight",
 }
 
 
 def test_metadata_has_ai2thors_keys() -> None:
     c = Controller(scene="FloorPlan1", renderImage=False)
     md = c.step(action="RotateRight").metadata
-    assert TOP_KEYS <= set(md)
-    assert AGENT_KEYS <= set(md["agent"])
+    assert set(md) >= TOP_KEYS
+    assert set(md["agent"]) >= AGENT_KEYS
     assert set(md["agent"]["position"]) == {"x", "y", "z"}
     assert md["lastAction"] == "RotateRight" and md["sceneName"] == "FloorPlan1"
     pickupables = [o for o in md["objects"] if o["pickupable"]]
-    assert pickupables and all(OBJECT_KEYS <= set(o) for o in md["objects"])
+    assert pickupables and all(set(o) >= OBJECT_KEYS for o in md["objects"])
     for o in pickupables:
-        t, x, y, z = o["objectId"].split("|")
+        t, x, _y, _z = o["objectId"].split("|")
         assert t == o["objectType"] and x.startswith(("+", "-"))
         assert len(o["axisAlignedBoundingBox"]["cornerPoints"]) == 8
     assert any(o["receptacle"] for o in md["objects"])
 
 
 def test_images_have_ai2thors_shapes() -> None:
-    c = Controller(scene="FloorPlan201", width=160, height=120, renderDepthImage=True,
-                   renderInstanceSegmentation=True)
+    c = Controller(
+        scene="FloorPlan201",
+        width=160,
+        height=120,
+        renderDepthImage=True,
+        renderInstanceSegmentation=True,
+    )
     e = c.step(action="RotateLeft")
     assert e.frame is not None and e.frame.shape == (120, 160, 3) and e.frame.dtype == np.uint8
     assert e.depth_frame is not None and e.depth_frame.shape == (120, 160)
     assert e.depth_frame.dtype == np.float32 and 0.1 < float(e.depth_frame.min()) < 20.0
     boxes = e.instance_detections2D
-    assert boxes and all(0 <= b[0] <= b[2] < 160 and 0 <= b[1] <= b[3] < 120 for b in boxes.values())
+    assert boxes and all(
+        0 <= b[0] <= b[2] < 160 and 0 <= b[1] <= b[3] < 120 for b in boxes.values()
+    )
     assert Controller(scene="FloorPlan201", renderImage=False).last_event.frame is None
 
 
@@ -80,8 +107,11 @@ def test_batch_rollouts_agree_exactly_with_stepping_the_facade() -> None:
     start = {"x": 1.7, "z": 2.5, "heading": 90.0, "horizon": 30.0}
     world0 = World(scene, **start)
     batch = rollout_batch(
-        Statics.from_scene(scene), world0.state, actions,
-        candidate_uniforms(seed, list(range(k)), h), targets=np.zeros(k, dtype=np.int64),
+        Statics.from_scene(scene),
+        world0.state,
+        actions,
+        candidate_uniforms(seed, list(range(k)), h),
+        targets=np.zeros(k, dtype=np.int64),
     )
     for i in range(k):
         w = World(scene, **start, seed=seed, stream=i)
@@ -113,6 +143,6 @@ def test_the_gym_env_passes_check_env_and_is_seeded() -> None:
     a, _ = env.reset(seed=3)
     b, _ = env.reset(seed=3)
     assert np.array_equal(a["state"], b["state"]) and a["goal"] == b["goal"]
-    obs, reward, terminated, truncated, info = env.step(ACTION_INDEX[Action.MOVE_AHEAD])
+    obs, reward, _terminated, _truncated, info = env.step(ACTION_INDEX[Action.MOVE_AHEAD])
     assert obs["state"].shape == (12,) and isinstance(reward, float)
     assert "lastActionSuccess" in info

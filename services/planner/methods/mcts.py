@@ -58,7 +58,8 @@ class MCTS:
 
         Returns the sequence and the length of its prefix in the tree.
         """
-        node, seq = root, []
+        node = root
+        seq: list[Action] = []
         path = [root]
         while len(seq) < h:
             untried = [a for a in actions if a not in node.children]

@@ -17,7 +17,7 @@ ENV PYTHONUNBUFFERED=1 \
     FORESIGHT_DEVICE=cuda
 
 WORKDIR /opt/foresight
-COPY pyproject.toml ./
+COPY pyproject.toml README.md ./
 COPY services ./services
 COPY clients ./clients
 COPY loadtest ./loadtest

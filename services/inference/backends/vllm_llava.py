@@ -13,6 +13,7 @@ docs/inference.md and shared/notes/research-serving.md.
 from __future__ import annotations
 
 import asyncio
+import json
 import time
 import uuid
 from pathlib import Path
@@ -28,6 +29,22 @@ from services.inference.prompting import (
     parse_actions,
 )
 from services.policies.protocols import BackendUnavailable
+
+
+def nested_quantization(path: str) -> str | None:
+    """The quant method of a LLaVA whose quantization_config sits only in text_config.
+
+    vLLM does not detect those (vllm#11122, AWQ VLMs), so it must be passed explicitly.
+    """
+    config_file = Path(path) / "config.json"
+    if not config_file.is_file():
+        return None
+    config = json.loads(config_file.read_text())
+    if "quantization_config" in config:
+        return None
+    nested = (config.get("text_config") or {}).get("quantization_config") or {}
+    method = nested.get("quant_method")
+    return str(method) if method else None
 
 
 class VllmLlavaProposer:
@@ -54,6 +71,12 @@ class VllmLlavaProposer:
 
         self.model_name = Path(path).name
         self.processor: Any = AutoProcessor.from_pretrained(path)  # type: ignore[no-untyped-call]
+        extra = dict(engine_kwargs or {})
+        method = nested_quantization(path)
+        if method is not None and "quantization" not in extra:
+            extra["quantization"] = method
+            if method.startswith("awq") and dtype == "auto":
+                dtype = "float16"  # AWQ kernels are fp16 only
         args = AsyncEngineArgs(
             model=path,
             dtype=dtype,
@@ -63,7 +86,7 @@ class VllmLlavaProposer:
             enable_prefix_caching=True,
             enforce_eager=enforce_eager,
             seed=0,
-            **(engine_kwargs or {}),
+            **extra,
         )
         self.engine: Any = AsyncLLM.from_engine_args(args)
 

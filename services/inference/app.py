@@ -40,13 +40,8 @@ async def _load(state: InferenceState, backends: Backends | None) -> None:
     state.metrics.ready.set(1)
 
 
-def load_settings() -> Settings:
-    """Settings from FORESIGHT_* variables (pydantic fills the defaults mypy cannot see)."""
-    return Settings(**{})
-
-
 def create_app(settings: Settings | None = None, backends: Backends | None = None) -> FastAPI:
-    settings = settings if settings is not None else load_settings()
+    settings = settings if settings is not None else Settings()
     state = InferenceState(settings=settings, metrics=InferenceMetrics.create())
 
     @asynccontextmanager

@@ -19,6 +19,7 @@ from services.planner.core import PlanError, Planner
 from services.planner.executors.base import ExecutorUnavailable, RolloutExecutor
 from services.planner.executors.factory import build_executor
 from services.planner.metrics import PlannerMetrics
+from services.planner.remote import RemoteRequestError
 from services.policies.heuristic import HeuristicProposer
 from services.policies.protocols import BackendUnavailable, Detector, Proposer
 
@@ -78,6 +79,11 @@ def create_app(
         try:
             yield
         finally:
+            planner = app.state.foresight.planner
+            for remote in (planner.proposer, planner.detector):
+                close = getattr(remote, "aclose", None)
+                if close is not None:
+                    await close()
             if executor is None:
                 await ex.aclose()
 
@@ -116,6 +122,14 @@ def create_app(
             return JSONResponse(
                 status_code=422,
                 content={"detail": [{"loc": ["body", *exc.field.split(".")], "msg": exc.message}]},
+            )
+        except RemoteRequestError as exc:
+            # The inference service refused what the planner sent: our bug, not the user's.
+            log.error("inference service refused a request: %s", exc)
+            m.requests.labels(body.method.value, "502").inc()
+            m.errors.labels("inference_refused").inc()
+            return JSONResponse(
+                status_code=502, content={"detail": f"the inference service refused: {exc}"}
             )
         except (ExecutorUnavailable, BackendUnavailable) as exc:
             m.requests.labels(body.method.value, "503").inc()

@@ -107,6 +107,8 @@ class Planner:
                         depth_b64=obs.depth_b64,
                         fov_deg=obs.fov_deg,
                         pose=request.state,
+                        scene=request.scene,
+                        seed=request.seed,
                     )
                 )
                 return detections_to_objects(resp.detections), []

@@ -98,12 +98,9 @@ class HeuristicPolicy:
             and hist[-1].action is Action.MOVE_AHEAD
         )
         self.recent_bumps = sum(1 for b in bumps if np.hypot(b[0] - sx, b[1] - sz) < 0.6)
-        # How many of the latest steps were taken from this very spot.
-        self.stuck = 0
-        for h in reversed(hist[-12:]):
-            if np.hypot(h.position.x - sx, h.position.z - sz) > 0.05:
-                break
-            self.stuck += 1
+        # Failed moves from this very spot: the feedback "I keep bumping here". (Turning in
+        # place is not being stuck.)
+        self.stuck = sum(1 for b in bumps if np.hypot(b[0] - sx, b[1] - sz) < 0.05)
         # It also continues the turn it was making (plans read as "keep turning left").
         turns = [
             h.action for h in hist[-3:] if h.action in (Action.ROTATE_LEFT, Action.ROTATE_RIGHT)

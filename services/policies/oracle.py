@@ -1,5 +1,9 @@
 """The `oracle` detector: the embedded simulator's ground truth, seen through a noise model.
 
+An image detector sees across the room, not only within AI2-THOR's 1.5 m interaction range
+(`visibilityDistance`): objects count as in view up to DETECTION_RANGE_M when they are inside
+the camera's view cone and not occluded.
+
 Noise model (documented in docs/planner.md, applied per visible object and per frame):
 - a miss with probability min(0.9, 0.05 + 0.15 * d), d the horizontal distance in metres;
 - position noise: Gaussian on x and z with sigma = 0.02 + 0.03 * d metres (y exact);
@@ -21,6 +25,7 @@ from services.sim.dynamics import BatchState, Statics, visible_mask
 from services.sim.scene import Scene
 
 FALSE_POSITIVE_RATE: Final = 0.05
+DETECTION_RANGE_M: Final = 6.0
 
 
 def miss_probability(distance_m: np.ndarray) -> np.ndarray:
@@ -34,7 +39,7 @@ class OracleDetector:
         self.noise = noise
 
     def observe(self, scene: Scene, pose: AgentPose, seed: int) -> list[Detection]:
-        statics = Statics.from_scene(scene)
+        statics = Statics.from_scene(scene, visibility_distance=DETECTION_RANGE_M)
         obj = np.array([[o.x, o.y, o.z] for o in scene.objects]).reshape(1, -1, 3)
         state = BatchState(
             np.array([[pose.position.x, pose.position.z]]),

@@ -9,6 +9,11 @@ are the same distance away. One step of lookahead on the lattice can:
 where d is the geodesic distance field and a heading whose next position is not free is
 excluded. The unit is actions (a 15-degree rotation or a 0.25 m move), so reducing it by one
 is one action's worth of progress.
+
+Inside the goal region the estimate keeps pulling towards the believed object until
+PLAN_RADIUS_M: the belief is noisy (centimetres to decimetres), so stopping at the very edge of
+the 0.5 m success disc would often stop just outside the true one. Outside the region every
+estimate carries the same constant (the inner leg), so the two pieces join without a step.
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ from services.sim.paths import DistanceField
 from services.sim.physics import first_blocker
 from services.sim.scene import AGENT_RADIUS_M
 
+PLAN_RADIUS_M = 0.3
 _HEADINGS_DEG = np.arange(HEADINGS) * ROTATE_STEP_DEG
 _DIRS = np.stack([np.sin(np.deg2rad(_HEADINGS_DEG)), np.cos(np.deg2rad(_HEADINGS_DEG))], axis=1)
 
@@ -48,4 +54,7 @@ def actions_to_goal(
     best = np.min(via, axis=1)
     # Where no move leads anywhere free (quantised corners), fall back to distance alone.
     best = np.where(np.isfinite(best), best, here / MOVE_STEP_M)
-    return np.asarray(np.where(here <= 0.0, 0.0, best))
+    inner_leg = max(field.success_radius - PLAN_RADIUS_M, 0.0) / MOVE_STEP_M
+    to_object = np.hypot(xz[:, 0] - field.goal_xz[0], xz[:, 1] - field.goal_xz[1])
+    inside = np.maximum(to_object - PLAN_RADIUS_M, 0.0) / MOVE_STEP_M
+    return np.asarray(np.where(here <= 0.0, np.minimum(inside, inner_leg), best + inner_leg))

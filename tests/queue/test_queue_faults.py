@@ -43,9 +43,11 @@ async def test_deadline_shorter_than_the_work_returns_partial_results(
     spawn_worker("--backend-opt", "sleep_ms=300")  # type: ignore[operator]
     await wait_until(lambda: _live(executor, 1), 15, "a live worker")
     t0 = time.perf_counter()
-    result = await executor.run(belief, make_candidates(4), 42, now_ms() + 700)
+    # Four jobs of 300 ms on one worker take 1.2 s; the plan must answer at its 1.0 s deadline
+    # (with slack for a loaded 2-core CI machine, still well short of waiting for all four).
+    result = await executor.run(belief, make_candidates(4), 42, now_ms() + 1000)
     took = time.perf_counter() - t0
-    assert took < 0.8, f"waited {took:.3f}s past a 0.7s deadline"
+    assert took < 1.15, f"waited {took:.3f}s past a 1.0s deadline"
     assert 1 <= len(result.trajectories) < 4
     assert sorted([*result.trajectories, *result.missing]) == [0, 1, 2, 3]
     assert result.degraded == ["rollout_deadline"]

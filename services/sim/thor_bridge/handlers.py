@@ -28,9 +28,17 @@ DEFAULT_SCENE: Final = "FloorPlan1"
 # Initialize parameters that reach the embedded Controller unchanged.
 _PASSED: Final = frozenset(
     {
-        "gridSize", "rotateStepDegrees", "visibilityDistance", "fieldOfView", "renderImage",
-        "renderDepthImage", "renderInstanceSegmentation", "snapToGrid", "placementSeed",
-        "seed", "actuationNoise",
+        "gridSize",
+        "rotateStepDegrees",
+        "visibilityDistance",
+        "fieldOfView",
+        "renderImage",
+        "renderDepthImage",
+        "renderInstanceSegmentation",
+        "snapToGrid",
+        "placementSeed",
+        "seed",
+        "actuationNoise",
     }
 )
 # Accepted because ai2thor programs pass them routinely; they change nothing here.
@@ -291,7 +299,9 @@ class Session:
                 dims = (
                     (float(size["x"]), float(size["y"]), float(size["z"]))
                     if isinstance(size, dict)
-                    else known.size if known is not None else BELIEVED_OBJECT_SIZE
+                    else known.size
+                    if known is not None
+                    else BELIEVED_OBJECT_SIZE
                 )
             except (KeyError, TypeError, ValueError) as exc:
                 msg = f"bad object pose {entry!r}: {exc}"

@@ -33,9 +33,10 @@ def _flag_value(argv: Sequence[str], flag: str, default: int) -> int:
 def session_from_command_line(argv: Sequence[str], environ: dict[str, str]) -> Session:
     # Headless ai2thor forces renderImage=False on every step anyway; -nographics and the
     # server-side-screenshot flag make sure nothing is ever rendered for it.
-    can_render = "-nographics" not in argv and environ.get(
-        "AI2THOR_SERVER_SIDE_SCREENSHOT", "True"
-    ) != "False"
+    can_render = (
+        "-nographics" not in argv
+        and environ.get("AI2THOR_SERVER_SIDE_SCREENSHOT", "True") != "False"
+    )
     return Session(
         width=_flag_value(argv, "-screen-width", 300),
         height=_flag_value(argv, "-screen-height", 300),

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 import redis as redis_sync
 
+from loadtest.queue_bench import bench_belief
 from services.common.actions import NAVIGATION_ACTIONS
 from services.common.schemas.rollout import Belief, CandidateSpec
 
@@ -73,21 +74,8 @@ class RedisServer:
 
 
 def make_belief() -> Belief:
-    return Belief.model_validate(
-        {
-            "scene": {"name": "FloorPlan1"},
-            "agent": {"position": {"x": 0.0, "z": 0.0}},
-            "objects": [
-                {
-                    "object_id": "Apple|1",
-                    "object_type": "Apple",
-                    "position": {"x": -1.8, "y": 0.9, "z": -2.6},
-                }
-            ],
-            "goal": {"type": "navigate", "object_type": "Apple"},
-            "goal_object_id": "Apple|1",
-        }
-    )
+    """The benchmark's belief: one Apple in FloorPlan1."""
+    return bench_belief()
 
 
 def make_candidates(k: int, h: int = 5, seed: int = 0) -> list[CandidateSpec]:

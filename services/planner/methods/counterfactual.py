@@ -3,20 +3,17 @@
 from __future__ import annotations
 
 from services.planner.methods.base import Decision, StepContext
-from services.planner.methods.evaluate import best_index, propose, simulate_and_score
+from services.planner.methods.evaluate import best_index, propose, sampling, simulate_and_score
 
 DEFAULT_TEMPERATURE = 0.7
-DEFAULT_TOP_P = 0.9
 
 
 class Counterfactual:
     name = "counterfactual"
 
     async def choose(self, ctx: StepContext) -> Decision:
-        r = ctx.request
-        t = DEFAULT_TEMPERATURE if r.temperature is None else r.temperature
-        p = DEFAULT_TOP_P if r.top_p is None else r.top_p
-        seqs, propose_ms = await propose(ctx, r.k, t, p)
+        t, p = sampling(ctx, DEFAULT_TEMPERATURE)
+        seqs, propose_ms = await propose(ctx, ctx.request.k, t, p)
         ev = await simulate_and_score(ctx, seqs)
         degraded = list(ev.degraded)
         if ev.rollouts == 0:

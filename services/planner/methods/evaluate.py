@@ -45,6 +45,13 @@ async def propose(
     return list(resp.sequences), (time.perf_counter() - t0) * 1000
 
 
+def sampling(ctx: StepContext, default_temperature: float) -> tuple[float, float]:
+    """The request's temperature and top-p, or the method's defaults (top-p 0.9)."""
+    r = ctx.request
+    t = default_temperature if r.temperature is None else r.temperature
+    return t, (0.9 if r.top_p is None else r.top_p)
+
+
 def unsimulated(seqs: Sequence[ProposedSequence]) -> list[CandidateOut]:
     return [CandidateOut(actions=s.actions, logprob=s.logprob) for s in seqs]
 

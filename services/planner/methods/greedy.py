@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from services.planner.methods.base import Decision, StepContext
-from services.planner.methods.evaluate import propose, unsimulated
+from services.planner.methods.evaluate import propose, sampling, unsimulated
 
 GREEDY_TEMPERATURE = 0.2
 
@@ -12,8 +12,6 @@ class Greedy:
     name = "greedy"
 
     async def choose(self, ctx: StepContext) -> Decision:
-        r = ctx.request
-        t = GREEDY_TEMPERATURE if r.temperature is None else r.temperature
-        p = 0.9 if r.top_p is None else r.top_p
+        t, p = sampling(ctx, GREEDY_TEMPERATURE)
         seqs, ms = await propose(ctx, 1, t, p)
         return Decision(chosen=0, candidates=unsimulated(seqs), propose_ms=ms)

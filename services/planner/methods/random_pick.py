@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from services.planner.methods.base import Decision, StepContext
-from services.planner.methods.evaluate import propose, unsimulated
+from services.planner.methods.evaluate import propose, sampling, unsimulated
 
 
 class RandomPick:
@@ -13,8 +13,7 @@ class RandomPick:
 
     async def choose(self, ctx: StepContext) -> Decision:
         r = ctx.request
-        t = 0.7 if r.temperature is None else r.temperature
-        p = 0.9 if r.top_p is None else r.top_p
+        t, p = sampling(ctx, 0.7)
         seqs, ms = await propose(ctx, r.k, t, p)
         rng = np.random.default_rng(np.random.SeedSequence([r.seed, 31]))
         return Decision(

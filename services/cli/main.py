@@ -28,12 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="benchmarks (medians over repeated runs)")
     bench_sub = bench.add_subparsers(dest="bench", metavar="WHAT")
     for name in COMMAND_MODULES:
-        try:
-            module = importlib.import_module(name)
-        except ModuleNotFoundError as exc:
-            if exc.name != name:
-                raise
-            continue  # an optional command group that this install does not ship
+        module = importlib.import_module(name)
         if hasattr(module, "add_parser"):
             module.add_parser(sub)
         if hasattr(module, "add_bench"):

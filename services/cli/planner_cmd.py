@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import argparse
-import os
+import sys
 from typing import Any
 
 
@@ -54,7 +54,7 @@ def _serve(args: argparse.Namespace) -> int:
     try:
         settings = Settings(**overrides)
     except ValidationError as exc:
-        print(f"foresight: bad settings: {exc}", file=os.sys.stderr)  # type: ignore[attr-defined]
+        print(f"foresight: bad settings: {exc}", file=sys.stderr)
         return 2
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="warning")
     return 0

@@ -20,8 +20,8 @@ import httpx
 
 from clients.agent.client import PlannerClient
 from clients.agent.loop import run_episode
-from services.cli.demo import free_port
 from services.common.schemas.plan import PlanRequest, PlanResponse
+from services.planner.background import free_port
 from services.planner.core import embedded_planner
 from services.planner.executors.local import LocalExecutor
 

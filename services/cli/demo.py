@@ -2,56 +2,18 @@
 
 from __future__ import annotations
 
-import socket
 import sys
-import threading
-import time
 from pathlib import Path
 
 import httpx
-import uvicorn
 
 from clients.agent.client import PlannerClient, PlannerError
 from clients.agent.loop import StepLog, run_episode
 from services.common.schemas.plan import Method
 from services.common.settings import Settings
-from services.planner.app import create_app
+from services.planner.background import BackgroundServer, free_port
 from services.sim.scenes import load_scene
 from services.sim.topdown import save_png
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-class BackgroundServer:
-    """uvicorn in a thread of this process, on loopback; stopped on exit."""
-
-    def __init__(self, settings: Settings) -> None:
-        config = uvicorn.Config(
-            create_app(settings), host="127.0.0.1", port=settings.port, log_level="warning"
-        )
-        self.server = uvicorn.Server(config)
-        self.thread = threading.Thread(target=self.server.run, daemon=True)
-        self.url = f"http://127.0.0.1:{settings.port}"
-
-    def __enter__(self) -> BackgroundServer:
-        self.thread.start()
-        deadline = time.monotonic() + 30
-        while time.monotonic() < deadline:
-            try:
-                if httpx.get(self.url + "/readyz", timeout=1.0).status_code == 200:
-                    return self
-            except httpx.HTTPError:
-                pass
-            time.sleep(0.1)
-        raise RuntimeError("the planner did not become ready within 30 s")
-
-    def __exit__(self, *exc: object) -> None:
-        self.server.should_exit = True
-        self.thread.join(timeout=10)
 
 
 def run_demo(out: str, *, scene: str, seed: int, method: str, port: int = 0) -> int:

@@ -6,9 +6,9 @@ import httpx
 import pytest
 from fastapi import FastAPI
 
-from services.cli.demo import BackgroundServer, free_port
 from services.common.settings import Settings
 from services.planner.app import create_app
+from services.planner.background import BackgroundServer, free_port
 
 
 @pytest.fixture

@@ -67,20 +67,18 @@ def create_app(
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         ex = executor or build_executor(settings)
-        warm = getattr(ex, "warm_up", None)
-        if warm is not None:
-            await warm()
-        app.state.foresight = PlannerState(
-            settings=settings,
-            planner=build_planner(settings, ex),
-            executor=ex,
-            metrics=PlannerMetrics(),
-        )
+        planner: Planner | None = None
         try:
+            warm = getattr(ex, "warm_up", None)
+            if warm is not None:
+                await warm()
+            planner = build_planner(settings, ex)
+            app.state.foresight = PlannerState(
+                settings=settings, planner=planner, executor=ex, metrics=PlannerMetrics()
+            )
             yield
         finally:
-            planner = app.state.foresight.planner
-            for remote in (planner.proposer, planner.detector):
+            for remote in (planner.proposer, planner.detector) if planner else ():
                 close = getattr(remote, "aclose", None)
                 if close is not None:
                     await close()

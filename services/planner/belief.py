@@ -8,6 +8,7 @@ from collections.abc import Sequence
 from services.common.schemas.base import AgentPose, BelievedObject, Detection
 from services.common.schemas.plan import PlanRequest
 from services.common.schemas.rollout import Belief
+from services.policies.goal import choose_goal
 from services.sim.scene import CAMERA_HEIGHT_M
 
 MERGE_RADIUS_M = 0.5
@@ -89,18 +90,8 @@ def merge(
 
 
 def build_belief(request: PlanRequest, objects: list[BelievedObject]) -> Belief:
-    goal_type = request.goal.object_type
-    p = request.state.position
-    candidates = [o for o in objects if o.object_type == goal_type]
-    goal_id = None
-    if candidates:
-        best = max(
-            candidates,
-            key=lambda o: (
-                o.confidence - 0.05 * ((o.position.x - p.x) ** 2 + (o.position.z - p.z) ** 2) ** 0.5
-            ),
-        )
-        goal_id = best.object_id
+    best = choose_goal(objects, request.goal.object_type, request.state)
+    goal_id = best.object_id if best is not None else None
     return Belief(
         scene=request.scene,
         agent=request.state,

@@ -15,6 +15,7 @@ from services.common.schemas.base import BelievedObject, Detection
 from services.common.schemas.inference import DetectRequest
 from services.common.schemas.plan import Method, PlanRequest, PlanResponse, Timing
 from services.planner.belief import build_belief, detections_to_objects, merge
+from services.planner.deadline import PERCEIVE_SHARE, before, now_ms
 from services.planner.executors.base import RolloutExecutor
 from services.planner.methods.base import PlanningMethod, StepContext
 from services.planner.methods.registry import build_methods
@@ -50,18 +51,19 @@ class Planner:
 
     async def plan(self, request: PlanRequest) -> PlanResponse:
         t0 = time.perf_counter()
+        start_ms = now_ms()
         if request.scene.name not in ALL_SCENES:
             raise PlanError(
                 "scene.name",
                 f"unknown scene {request.scene.name!r}; valid: {', '.join(ALL_SCENES)}",
             )
         degraded: list[str] = []
-        seen, perceive_degraded = await self._perceive(request)
+        seen, perceive_degraded = await self._perceive(request, start_ms)
         degraded += perceive_degraded
         objects = merge(request.memory, seen, request.state, request.observation.fov_deg)
         belief = build_belief(request, objects)
         t1 = time.perf_counter()
-        deadline = time.time() * 1000 + request.deadline_ms - (t1 - t0) * 1000
+        deadline = start_ms + request.deadline_ms
         visited = visited_cells([(h.position.x, h.position.z) for h in request.history[-50:]])
         ctx = StepContext(request, belief, self.proposer, self.executor, deadline, visited)
         method = self.methods[request.method]
@@ -95,13 +97,16 @@ class Planner:
             rollouts=decision.rollouts,
         )
 
-    async def _perceive(self, request: PlanRequest) -> tuple[list[BelievedObject], list[str]]:
+    async def _perceive(
+        self, request: PlanRequest, start_ms: float
+    ) -> tuple[list[BelievedObject], list[str]]:
         obs = request.observation
         if obs.detections is not None:
             return detections_to_objects(obs.detections), []
         if obs.image_b64 is not None and self.detector is not None:
+            due = start_ms + PERCEIVE_SHARE * request.deadline_ms
             try:
-                resp = await self.detector.detect(
+                detect = self.detector.detect(
                     DetectRequest(
                         image_b64=obs.image_b64,
                         depth_b64=obs.depth_b64,
@@ -111,6 +116,7 @@ class Planner:
                         seed=request.seed,
                     )
                 )
+                resp = await (detect if self.detector.local else before(detect, due, "detector"))
                 return detections_to_objects(resp.detections), []
             except BackendUnavailable:
                 return self._oracle(request), ["detector_fallback"]
@@ -119,7 +125,9 @@ class Planner:
     def _oracle(self, request: PlanRequest) -> list[BelievedObject]:
         assert self.oracle is not None
         scene = load_scene(request.scene.name, request.scene.placement_seed)
-        dets: list[Detection] = self.oracle.observe(scene, request.state, request.seed)
+        dets: list[Detection] = self.oracle.observe(
+            scene, request.state, request.seed, request.observation.fov_deg
+        )
         return detections_to_objects(dets)
 
 

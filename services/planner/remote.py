@@ -77,6 +77,8 @@ class InferenceClient:
 
 
 class _Remote:
+    local = False  # abandoned by the planner when it would make a plan late
+
     def __init__(
         self,
         base_url: str | InferenceClient,

@@ -29,7 +29,9 @@ from services.common.actions import (
     Action,
 )
 from services.common.schemas.inference import ProposedSequence, ProposeRequest, ProposeResponse
+from services.policies.goal import choose_goal
 from services.policies.sampling import log_softmax, nucleus_probs, sample_rows
+from services.sim.scene import CAMERA_HEIGHT_M
 
 MOVE: Final = ACTION_INDEX[Action.MOVE_AHEAD]
 ROT_L: Final = ACTION_INDEX[Action.ROTATE_LEFT]
@@ -41,7 +43,6 @@ PUT: Final = ACTION_INDEX[Action.PUT]
 
 # A language prior: moving forward is the most common next step in instruction data.
 PRIOR: Final = np.array([1.0, 0.0, 0.0, -2.5, -2.5, -5.0, -6.0])
-CAMERA_HEIGHT_M: Final = 1.576
 REACH_M: Final = 0.55
 BUMP_MEMORY: Final = 12
 VERSION: Final = "heuristic-1"
@@ -59,12 +60,10 @@ class HeuristicPolicy:
         goal_type = request.goal.object_type
         state = request.state
         sx, sz = state.position.x, state.position.z
-        believed = [o for o in request.objects if o.object_type == goal_type]
-        if believed:
-            best = min(
-                believed,
-                key=lambda o: (o.position.x - sx) ** 2 + (o.position.z - sz) ** 2 - o.confidence,
-            )
+        # The planner names the goal it scores against; alone, the same rule picks it.
+        named = [o for o in request.objects if o.object_id == request.goal_object_id]
+        best = named[0] if named else choose_goal(request.objects, goal_type, state)
+        if best is not None:
             self.goal: tuple[float, float, float] | None = (
                 best.position.x,
                 best.position.y,
@@ -236,6 +235,7 @@ def sample_sequences(
 
 class HeuristicProposer:
     name = "heuristic"
+    local = True
 
     async def propose(self, request: ProposeRequest) -> ProposeResponse:
         return self.propose_sync(request)

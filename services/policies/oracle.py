@@ -34,12 +34,15 @@ def miss_probability(distance_m: np.ndarray) -> np.ndarray:
 
 class OracleDetector:
     name = "oracle"
+    local = True
 
     def __init__(self, noise: bool = True) -> None:
         self.noise = noise
 
-    def observe(self, scene: Scene, pose: AgentPose, seed: int) -> list[Detection]:
-        statics = Statics.from_scene(scene, visibility_distance=DETECTION_RANGE_M)
+    def observe(
+        self, scene: Scene, pose: AgentPose, seed: int, fov_deg: float = 90.0
+    ) -> list[Detection]:
+        statics = Statics.from_scene(scene, visibility_distance=DETECTION_RANGE_M, vfov_deg=fov_deg)
         obj = np.array([[o.x, o.y, o.z] for o in scene.objects]).reshape(1, -1, 3)
         state = BatchState(
             np.array([[pose.position.x, pose.position.z]]),

@@ -13,15 +13,21 @@ from services.common.schemas.inference import (
 
 
 class Proposer(Protocol):
-    """Returns exactly `request.k` action sequences of exactly `request.h` valid actions."""
+    """Returns exactly `request.k` action sequences of exactly `request.h` valid actions.
+
+    `local` is True for a proposer that computes in this process: the planner waits for it
+    whatever the deadline, while a remote one is abandoned when it would make the plan late.
+    """
 
     name: str
+    local: bool
 
     async def propose(self, request: ProposeRequest) -> ProposeResponse: ...
 
 
 class Detector(Protocol):
     name: str
+    local: bool
 
     async def detect(self, request: DetectRequest) -> DetectResponse: ...
 

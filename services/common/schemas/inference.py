@@ -24,6 +24,9 @@ class ProposeRequest(WireModel):
     state: AgentPose
     goal: Goal
     objects: list[BelievedObject] = Field(default_factory=list, max_length=256)
+    goal_object_id: str | None = Field(
+        None, max_length=200, description="which of `objects` the planner takes for the goal"
+    )
     history: list[HistoryStep] = Field(default_factory=list, max_length=64)
     k: Annotated[int, Field(ge=1, le=64)] = 10
     h: Annotated[int, Field(ge=1, le=20)] = 5

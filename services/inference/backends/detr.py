@@ -20,6 +20,7 @@ from services.inference.images import BadInput, decode_depth, decode_image
 
 class DetrDetector:
     name = "detr"
+    local = True
 
     def __init__(self, path: str, device: str = "auto") -> None:
         if not Path(path).is_dir():

@@ -11,6 +11,7 @@ from services.policies.oracle import OracleDetector
 
 class OracleOverHttp:
     name = "oracle"
+    local = True
     model_name = "embedded-ground-truth"
 
     def __init__(self, noise: bool = True) -> None:

@@ -59,6 +59,7 @@ class Generation:
 
 class TransformersLlavaProposer:
     name = "transformers"
+    local = True
 
     def __init__(self, path: str, device: str = "auto") -> None:
         if not Path(path).is_dir():

@@ -49,6 +49,7 @@ def nested_quantization(path: str) -> str | None:
 
 class VllmLlavaProposer:
     name = "vllm"
+    local = True
 
     def __init__(
         self,

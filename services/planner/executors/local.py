@@ -21,8 +21,15 @@ def _init_worker() -> None:
     _worker_sim = RolloutSimulator()
 
 
-def _run_chunk(belief: Belief, chunk: list[CandidateSpec], seed: int) -> list[Trajectory]:
+def _run_chunk(
+    belief: Belief, chunk: list[CandidateSpec], seed: int, deadline_unix_ms: float
+) -> list[Trajectory]:
     assert _worker_sim is not None, "pool process not initialised"
+    # A chunk that waited in the pool's queue past its plan's deadline is not worth running:
+    # skipping it keeps one late plan from delaying the next (a running chunk cannot be
+    # cancelled, but one batch of K rollouts takes about a millisecond).
+    if time.time() * 1000 > deadline_unix_ms:
+        return []
     return _worker_sim.simulate(belief, chunk, seed)
 
 
@@ -72,7 +79,9 @@ class LocalExecutor:
         futs: list[asyncio.Future[list[Trajectory]]] = []
         owner: dict[asyncio.Future[list[Trajectory]], list[CandidateSpec]] = {}
         for chunk in chunks:
-            cf: Future[list[Trajectory]] = self._pool.submit(_run_chunk, belief, chunk, seed)
+            cf: Future[list[Trajectory]] = self._pool.submit(
+                _run_chunk, belief, chunk, seed, deadline_unix_ms
+            )
             fut = asyncio.wrap_future(cf, loop=loop)
             futs.append(fut)
             owner[fut] = chunk

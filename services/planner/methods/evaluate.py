@@ -10,6 +10,7 @@ from services.common.actions import Action
 from services.common.schemas.inference import ProposedSequence, ProposeRequest
 from services.common.schemas.plan import CandidateOut
 from services.common.schemas.rollout import CandidateSpec
+from services.planner.deadline import SIMULATE_RESERVE_SHARE, before
 from services.planner.methods.base import StepContext
 from services.planner.scoring import score_terms, summarise, total_score
 
@@ -28,20 +29,23 @@ async def propose(
 ) -> tuple[list[ProposedSequence], float]:
     r = ctx.request
     t0 = time.perf_counter()
-    resp = await ctx.proposer.propose(
-        ProposeRequest(
-            image_b64=r.observation.image_b64,
-            state=r.state,
-            goal=r.goal,
-            objects=ctx.belief.objects,
-            history=r.history[-64:],
-            k=k,
-            h=r.h,
-            temperature=temperature,
-            top_p=top_p,
-            seed=r.seed,
-        )
+    # Leave a share of the budget for simulation and scoring (services/planner/deadline.py).
+    due = ctx.deadline_unix_ms - SIMULATE_RESERVE_SHARE * r.deadline_ms
+    request = ProposeRequest(
+        image_b64=r.observation.image_b64,
+        state=r.state,
+        goal=r.goal,
+        objects=ctx.belief.objects,
+        goal_object_id=ctx.belief.goal_object_id,
+        history=r.history[-64:],
+        k=k,
+        h=r.h,
+        temperature=temperature,
+        top_p=top_p,
+        seed=r.seed,
     )
+    call = ctx.proposer.propose(request)
+    resp = await (call if ctx.proposer.local else before(call, due, "proposer"))
     return list(resp.sequences), (time.perf_counter() - t0) * 1000
 
 

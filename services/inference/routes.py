@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 import time
 
-from fastapi import APIRouter, HTTPException, Response
+from fastapi import APIRouter, HTTPException, Request, Response
 from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
 
 from services.common.schemas.inference import (
@@ -14,6 +14,7 @@ from services.common.schemas.inference import (
     ProposeRequest,
     ProposeResponse,
 )
+from services.inference.cancellation import ClientGone, unless_disconnected
 from services.inference.deps import BackendsDep, DetectorDep, ProposerDep, StateDep
 from services.inference.images import BadInput
 from services.policies.protocols import BackendUnavailable
@@ -66,11 +67,14 @@ def _fail(state: StateDep, route: str, backend: str, exc: Exception) -> HTTPExce
 
 @router.post("/v1/propose")
 async def propose(
-    request: ProposeRequest, proposer: ProposerDep, state: StateDep
+    request: ProposeRequest, proposer: ProposerDep, state: StateDep, http: Request
 ) -> ProposeResponse:
     start = time.perf_counter()
     try:
-        result = await proposer.propose(request)
+        result = await unless_disconnected(proposer.propose(request), http)
+    except ClientGone:
+        state.metrics.requests.labels("propose", proposer.name, "499").inc()
+        raise HTTPException(status_code=499, detail="client disconnected") from None
     except Exception as exc:
         raise _fail(state, "propose", proposer.name, exc) from None
     if len(result.sequences) != request.k or any(

@@ -20,8 +20,8 @@ services:
     environment:
       FORESIGHT_PROPOSER_BACKEND: vllm
       FORESIGHT_DETECTOR_BACKEND: detr
-      FORESIGHT_LLAVA_PATH: /models/llava-1.5-13b-awq
-      FORESIGHT_DETR_PATH: /models/detr-resnet-50-ai2thor
+      FORESIGHT_LLAVA_PATH: /models/llava-1.5-13b-w4a16
+      FORESIGHT_DETR_PATH: /models/detr-resnet-50
       HF_HUB_OFFLINE: "1"
     volumes:
       - ./models:/models:ro
@@ -60,6 +60,7 @@ services:
     command: ["--redis", "redis://redis:6379/0", "--concurrency", "1"]
     environment:
       FORESIGHT_WORKER_BACKEND: embedded
+    stop_grace_period: 20s
     depends_on:
       redis:
         condition: service_healthy

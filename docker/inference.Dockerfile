@@ -24,7 +24,7 @@ COPY loadtest ./loadtest
 # vLLM pins torch, transformers (<5.20 for 0.32), fastapi and pydantic: freeze what the base image
 # has and install our package under those constraints so that nothing of vLLM's moves.
 # bitsandbytes serves the transformers backend's 4-bit path (FORESIGHT_PROPOSER_BACKEND=transformers).
-RUN pip freeze > /tmp/vllm-constraints.txt \
+RUN pip list --format=freeze > /tmp/vllm-constraints.txt \
  && pip install --no-cache-dir -c /tmp/vllm-constraints.txt ".[inference,vllm]" "bitsandbytes>=0.45" \
  && python -c "import vllm, transformers, services.inference.app; print(vllm.__version__, transformers.__version__)"
 

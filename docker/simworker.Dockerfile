@@ -18,8 +18,9 @@ ENV PYTHONUNBUFFERED=1 \
 COPY --from=build /install /usr/local
 RUN useradd --system --uid 10001 foresight
 USER foresight
-# SIGTERM (docker stop) lets the worker finish its in-flight job and leave the group cleanly;
-# the default 10 s stop timeout is above any plan deadline.
+# SIGTERM (docker stop) lets the worker finish its in-flight job and leave the group cleanly
+# within its 10 s shutdown grace; compose.yaml gives it a 20 s stop_grace_period so that
+# docker does not SIGKILL it first.
 STOPSIGNAL SIGTERM
 ENTRYPOINT ["python", "-m", "services.simworker"]
 CMD ["--redis", "redis://redis:6379/0"]

@@ -3,21 +3,33 @@
 from __future__ import annotations
 
 import argparse
+import signal
+import subprocess
 import sys
 from typing import Any
 
 
 def add_parser(sub: Any) -> None:
     for name, help_text in (
-        ("serve", "all-in-one on one machine: the planner with local rollout workers"),
-        ("planner", "the planner service alone (rollouts through --queue or local)"),
+        (
+            "serve",
+            "all-in-one on one machine: the planner and its rollout workers (a local pool, or "
+            "with --queue worker processes on that Redis)",
+        ),
+        (
+            "planner",
+            "the planner service alone; rollouts by FORESIGHT_EXECUTOR, or --queue for Redis "
+            "workers started elsewhere (foresight worker)",
+        ),
     ):
         p = sub.add_parser(name, help=help_text)
         p.add_argument("--host", default=None)
         p.add_argument("--port", type=int, default=None)
         p.add_argument("--queue", default=None, help="redis://… to use the Redis worker pool")
-        p.add_argument("--workers", type=int, default=None, help="local rollout processes")
-        p.set_defaults(func=_serve)
+        p.add_argument(
+            "--workers", type=int, default=None, help="rollout processes (serve: default 2)"
+        )
+        p.set_defaults(func=_serve, all_in_one=name == "serve")
     d = sub.add_parser("demo", help="one episode end to end over HTTP, with a picture")
     d.add_argument("--out", default="out/demo", help="folder for demo.png")
     d.add_argument("--scene", default="FloorPlan201")
@@ -49,6 +61,8 @@ def _serve(args: argparse.Namespace) -> int:
     if args.queue:
         overrides["executor"] = "redis"
         overrides["redis_url"] = args.queue
+    elif args.all_in_one:
+        overrides["executor"] = "local"
     if args.workers is not None:
         overrides["local_workers"] = args.workers
     try:
@@ -56,8 +70,50 @@ def _serve(args: argparse.Namespace) -> int:
     except ValidationError as exc:
         print(f"foresight: bad settings: {exc}", file=sys.stderr)
         return 2
-    uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="warning")
+    workers: list[subprocess.Popen[bytes]] = []
+    if args.all_in_one and settings.executor == "redis":
+        # All in one with the queue: this machine's own worker processes join the pool.
+        cmd = [
+            sys.executable,
+            "-m",
+            "services.simworker",
+            "--redis",
+            settings.redis_url,
+            "--pool",
+            settings.redis_pool,
+            "--prefix",
+            settings.redis_prefix,
+        ]
+        workers = [
+            subprocess.Popen(cmd, preexec_fn=_die_with_parent)
+            for _ in range(max(1, settings.local_workers))
+        ]
+    try:
+        uvicorn.run(
+            create_app(settings), host=settings.host, port=settings.port, log_level="warning"
+        )
+    finally:
+        for w in workers:
+            w.terminate()
+        for w in workers:
+            try:
+                w.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                w.kill()
     return 0
+
+
+def _die_with_parent() -> None:
+    """In a child before exec: SIGTERM it when this process dies, however it dies.
+
+    uvicorn re-raises SIGTERM after its graceful shutdown, which ends this process before any
+    `finally` could stop the workers; the kernel's parent-death signal (Linux) still does.
+    """
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        pr_set_pdeathsig = 1
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(pr_set_pdeathsig, signal.SIGTERM)
 
 
 def _demo(args: argparse.Namespace) -> int:

@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
-import logging
 import sys
 from typing import Any
 
@@ -41,18 +40,9 @@ def _error(message: str) -> int:
 
 
 def _worker(args: argparse.Namespace) -> int:
-    from services.simworker.backends import BackendError, build_backend
-    from services.simworker.options import OptionError, from_args
-    from services.simworker.worker import run_worker
+    from services.simworker.entry import run_from_args
 
-    try:
-        settings, options = from_args(args)
-        build_backend(settings.worker_backend, options.backend_options).close()
-    except (OptionError, BackendError) as e:
-        return _error(str(e))
-    logging.basicConfig(level=settings.log_level, format="%(asctime)s %(name)s %(message)s")
-    asyncio.run(run_worker(settings, options))
-    return 0
+    return run_from_args(args)
 
 
 def _bench_queue(args: argparse.Namespace) -> int:

@@ -21,6 +21,9 @@ class Settings(BaseSettings):
     local_workers: int = Field(2, ge=0, le=64, description="0 = run rollouts in-process")
     redis_url: str = "redis://127.0.0.1:6379/0"
     redis_pool: str = Field("sim", min_length=1, max_length=64)
+    redis_prefix: str = Field(
+        "foresight", min_length=1, max_length=64, description="key prefix of planner and workers"
+    )
     redis_fallback_local: bool = False
     candidates_per_job: int = Field(1, ge=1, le=64)
     proposer: Literal["heuristic", "http"] = "heuristic"

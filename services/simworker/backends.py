@@ -83,4 +83,10 @@ def build_backend(name: str, options: Mapping[str, str] | None = None) -> Rollou
         raise BackendError(
             f"unknown worker backend {name!r}; available: {', '.join(backend_names())}"
         )
-    return factory(options or {})
+    try:
+        return factory(options or {})
+    except BackendError:
+        raise
+    except (ValueError, TypeError, AttributeError) as e:
+        # A backend's own argument checks (e.g. ai2thor's) are user errors too.
+        raise BackendError(f"bad options for the {name} backend: {e}") from e

@@ -22,7 +22,7 @@ class WorkerOptions:
     block_ms: int = 1_000  # XREADGROUP BLOCK: also how often an idle worker re-checks its slots
     liveness_ttl_ms: int = 5_000  # heartbeat every third of it
     janitor_interval_ms: int = 5_000
-    janitor_min_idle_ms: int = 30_000  # must exceed the longest plan deadline
+    janitor_min_idle_ms: int = 30_000  # must exceed the longest plan deadline (20 s)
     reply_ttl_ms: int = 5_000  # a reply nobody pops is gone after this
     shutdown_grace_s: float = 10.0
 
@@ -42,7 +42,11 @@ def add_worker_arguments(p: argparse.ArgumentParser) -> None:
         metavar="KEY=VALUE",
         help="backend option, repeatable (embedded: sleep_ms, for fault tests only)",
     )
-    p.add_argument("--prefix", default="foresight", help="key prefix shared with the planner")
+    p.add_argument(
+        "--prefix",
+        default=None,
+        help="key prefix shared with the planner (default: FORESIGHT_REDIS_PREFIX or foresight)",
+    )
     p.add_argument("--name", help="consumer name (default host:pid)")
     p.add_argument("--liveness-ttl-ms", type=int, default=5_000)
     p.add_argument("--janitor-interval-ms", type=int, default=5_000)
@@ -84,7 +88,7 @@ def from_args(args: argparse.Namespace) -> tuple[Settings, WorkerOptions]:
         if getattr(args, flag) <= 0:
             raise OptionError(f"--{flag.replace('_', '-')} must be positive")
     options = WorkerOptions(
-        prefix=args.prefix,
+        prefix=args.prefix or settings.redis_prefix,
         consumer_name=args.name,
         backend_options=backend_options,
         liveness_ttl_ms=args.liveness_ttl_ms,

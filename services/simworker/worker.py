@@ -27,7 +27,7 @@ from services.rollout_queue.consumer import Delivery, JobConsumer
 from services.rollout_queue.janitor import Janitor
 from services.rollout_queue.keys import QueueKeys
 from services.rollout_queue.liveness import Liveness, now_ms
-from services.simworker.backends import RolloutBackend, build_backend
+from services.simworker.backends import EmbeddedBackend, RolloutBackend, build_backend
 from services.simworker.options import WorkerOptions
 
 log = logging.getLogger(__name__)
@@ -71,13 +71,15 @@ class Worker:
         self._slots: asyncio.Queue[RolloutBackend] = asyncio.Queue()
         for b in backends:
             self._slots.put_nowait(b)
-        # One slot runs jobs on the event loop itself: a thread hop costs more than the
-        # heartbeat and the janitor lose by waiting for a job (a job is bounded by its deadline).
+        # One embedded slot runs jobs on the event loop itself: a thread hop costs more than the
+        # heartbeat and the janitor lose while a millisecond rollout runs. Anything slower (more
+        # slots, or real AI2-THOR, whose start-up and steps take seconds) runs in threads so
+        # that the liveness heartbeat keeps beating.
+        on_loop = len(backends) == 1 and isinstance(backends[0], EmbeddedBackend)
         self._threads = (
-            ThreadPoolExecutor(len(backends), thread_name_prefix="rollout")
-            if len(backends) > 1
-            else None
+            None if on_loop else ThreadPoolExecutor(len(backends), thread_name_prefix="rollout")
         )
+        self._in_flight: set[bytes] = set()
         self._tasks: set[asyncio.Task[None]] = set()
         self._info = info
         self.stats = WorkerStats()
@@ -139,6 +141,7 @@ class Worker:
 
     def _spawn(self, d: Delivery) -> None:
         # The slot is taken now, not when the task starts, so the next read counts it as busy.
+        self._in_flight.add(d.entry_id)
         backend = None if self._slots.empty() else self._slots.get_nowait()
         task = asyncio.create_task(self._handle(d, backend))
         self._tasks.add(task)
@@ -154,6 +157,7 @@ class Worker:
         try:
             await self._run(d, backend)
         finally:
+            self._in_flight.discard(d.entry_id)
             self._slots.put_nowait(backend)
 
     async def _run(self, d: Delivery, backend: RolloutBackend) -> None:
@@ -248,7 +252,8 @@ class Worker:
         grace = self._options.shutdown_grace_s
         try:
             for d in await self._consumer.read_own_pending():
-                self._spawn(d)
+                if d.entry_id not in self._in_flight:  # not those still running
+                    self._spawn(d)
         except (RedisError, OSError) as e:
             log.warning("worker %s: could not read its pending entries at exit: %s", self.name, e)
         if self._tasks:
@@ -259,7 +264,8 @@ class Worker:
             await self._liveness.leave()
             await self._consumer.leave()
         if self._threads is not None:
-            self._threads.shutdown(wait=False, cancel_futures=True)
+            # Wait for running threads before their backends are closed under them.
+            self._threads.shutdown(wait=True, cancel_futures=True)
         while not self._slots.empty():
             self._slots.get_nowait().close()
         log.info("worker %s stopped: %s", self.name, self.stats.as_dict())

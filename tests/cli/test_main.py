@@ -56,3 +56,25 @@ def test_serve_rejects_a_bad_redis_url() -> None:
     )
     assert out.returncode == 2
     assert "redis_url" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_worker_rejects_bad_backend_options_cleanly() -> None:
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "services.cli.main",
+            "worker",
+            "--redis",
+            "redis://127.0.0.1:1/0",
+            "--backend",
+            "ai2thor",
+            "--backend-opt",
+            "bogus=1",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert out.returncode == 2
+    assert "bogus" in out.stderr and "Traceback" not in out.stderr

@@ -20,6 +20,8 @@ from services.common.schemas.base import (
 from services.common.schemas.rollout import SceneRef
 
 SERVICE_VERSION = "0.1.0"
+# A step plan older than this is worthless; the queue janitor's 30 s idle limit stays above it.
+MAX_DEADLINE_MS = 20_000.0
 
 
 class Method(StrEnum):
@@ -68,7 +70,7 @@ class PlanRequest(WireModel):
     temperature: Annotated[float, Field(ge=0.0, le=2.0)] | None = None
     top_p: Annotated[float, Field(gt=0.0, le=1.0)] | None = None
     seed: Annotated[int, Field(ge=0, lt=2**63)] = 0
-    deadline_ms: Annotated[float, Field(gt=0.0, le=60_000.0)] = 2000.0
+    deadline_ms: Annotated[float, Field(gt=0.0, le=MAX_DEADLINE_MS)] = 2000.0
 
     model_config = WireModel.model_config | {"populate_by_name": True}
 

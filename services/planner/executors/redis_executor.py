@@ -74,11 +74,11 @@ class RedisExecutor:
         self._cleanups: set[asyncio.Task[None]] = set()
 
     @classmethod
-    def from_settings(cls, settings: Settings, *, prefix: str = "foresight") -> RedisExecutor:
+    def from_settings(cls, settings: Settings, *, prefix: str | None = None) -> RedisExecutor:
         fallback = LocalExecutor(settings.local_workers) if settings.redis_fallback_local else None
         return cls(
             connect(settings.redis_url),
-            QueueKeys(pool=settings.redis_pool, prefix=prefix),
+            QueueKeys(pool=settings.redis_pool, prefix=prefix or settings.redis_prefix),
             url=settings.redis_url,
             candidates_per_job=settings.candidates_per_job,
             fallback=fallback,

@@ -13,15 +13,17 @@ import os
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
-from typing import Any
+from typing import IO, Any
 
 import httpx
 
 from clients.agent.client import PlannerClient
 from clients.agent.loop import run_episode
+from loadtest.stats import percentile
+from services.common.background import free_port
 from services.common.schemas.plan import PlanRequest, PlanResponse
-from services.planner.background import free_port
 from services.planner.core import embedded_planner
 from services.planner.executors.local import LocalExecutor
 
@@ -33,11 +35,6 @@ EPISODES = (
     ("FloorPlan203", "Laptop"),
     ("FloorPlan11", "Cup"),
 )
-
-
-def percentile(xs: list[float], q: float) -> float:
-    s = sorted(xs)
-    return s[min(len(s) - 1, round(q / 100 * (len(s) - 1)))]
 
 
 def record_requests(n: int) -> list[PlanRequest]:
@@ -81,6 +78,7 @@ def time_inprocess(requests: list[PlanRequest]) -> list[float]:
 
 
 def time_http(requests: list[PlanRequest], workers: int) -> list[float]:
+    """Plan every request over HTTP against `foresight serve` run as its own process."""
     port = free_port()
     cmd = [
         sys.executable,
@@ -92,35 +90,44 @@ def time_http(requests: list[PlanRequest], workers: int) -> list[float]:
         "--workers",
         str(workers),
     ]
-    proc = subprocess.Popen(
-        cmd,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        env={**os.environ, "PYTHONUNBUFFERED": "1"},
-    )
-    url = f"http://127.0.0.1:{port}"
-    try:
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline:
+    with tempfile.TemporaryFile("w+") as log:
+        proc = subprocess.Popen(
+            cmd, stdout=subprocess.DEVNULL, stderr=log, env={**os.environ, "PYTHONUNBUFFERED": "1"}
+        )
+        url = f"http://127.0.0.1:{port}"
+        try:
+            _wait_ready(proc, url, log)
+            times = []
+            with PlannerClient(url, timeout_s=30) as client:
+                for req in requests[:20]:
+                    client.plan(req)  # warm-up: pool processes, scene caches
+                for req in requests:
+                    t0 = time.perf_counter()
+                    client.plan(req)
+                    times.append((time.perf_counter() - t0) * 1000)
+            return times
+        finally:
+            proc.terminate()
             try:
-                if httpx.get(url + "/readyz", timeout=1).status_code == 200:
-                    break
-            except httpx.HTTPError:
-                time.sleep(0.1)
-        else:
-            raise RuntimeError("foresight serve did not become ready")
-        times = []
-        with PlannerClient(url, timeout_s=30) as client:
-            for req in requests[:20]:
-                client.plan(req)  # warm-up: pool processes, scene caches
-            for req in requests:
-                t0 = time.perf_counter()
-                client.plan(req)
-                times.append((time.perf_counter() - t0) * 1000)
-        return times
-    finally:
-        proc.terminate()
-        proc.wait(timeout=10)
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+
+
+def _wait_ready(proc: subprocess.Popen[bytes], url: str, log: IO[str]) -> None:
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            log.seek(0)
+            raise RuntimeError(f"foresight serve exited with {proc.returncode}: {log.read()}")
+        try:
+            if httpx.get(url + "/readyz", timeout=1).status_code == 200:
+                return
+        except httpx.HTTPError:
+            pass
+        time.sleep(0.1)
+    raise RuntimeError("foresight serve did not become ready within 60 s")
 
 
 def run_plan_bench(steps: int = 500, as_json: bool = False) -> int:

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from loadtest.stats import percentile
 from services.common.actions import NAVIGATION_ACTIONS
 from services.common.schemas.rollout import Belief, CandidateSpec
 from services.planner.executors.local import LocalExecutor
@@ -76,10 +77,6 @@ def bench_candidates(k: int, h: int, seed: int) -> list[CandidateSpec]:
         CandidateSpec(index=i, actions=[NAVIGATION_ACTIONS[int(j)] for j in rng.integers(0, 3, h)])
         for i in range(k)
     ]
-
-
-def pct(xs: Sequence[float], q: float) -> float:
-    return float(np.percentile(np.asarray(xs), q))
 
 
 def _deadline(config: BenchConfig) -> float:
@@ -152,15 +149,15 @@ async def _measure(config: BenchConfig, redis_ex: RedisExecutor, local_ex: Local
         inline.simulate(belief, c, i)
         inline_ms.append((time.perf_counter() - t0) * 1000.0)
     report: Report = {
-        "queue_overhead_p50_ms": round(pct(overhead_ms, 50), 3),
-        "queue_overhead_p99_ms": round(pct(overhead_ms, 99), 3),
-        "redis_p50_ms": round(pct(redis_ms, 50), 3),
-        "redis_p99_ms": round(pct(redis_ms, 99), 3),
-        "local_p50_ms": round(pct(local_ms, 50), 3),
-        "local_p99_ms": round(pct(local_ms, 99), 3),
-        "inline_compute_p50_ms": round(pct(inline_ms, 50), 3),
-        "redis_minus_local_p50_ms": round(pct(redis_ms, 50) - pct(local_ms, 50), 3),
-        "redis_vs_local_ratio": round(pct(redis_ms, 50) / pct(local_ms, 50), 3),
+        "queue_overhead_p50_ms": round(percentile(overhead_ms, 50), 3),
+        "queue_overhead_p99_ms": round(percentile(overhead_ms, 99), 3),
+        "redis_p50_ms": round(percentile(redis_ms, 50), 3),
+        "redis_p99_ms": round(percentile(redis_ms, 99), 3),
+        "local_p50_ms": round(percentile(local_ms, 50), 3),
+        "local_p99_ms": round(percentile(local_ms, 99), 3),
+        "inline_compute_p50_ms": round(percentile(inline_ms, 50), 3),
+        "redis_minus_local_p50_ms": round(percentile(redis_ms, 50) - percentile(local_ms, 50), 3),
+        "redis_vs_local_ratio": round(percentile(redis_ms, 50) / percentile(local_ms, 50), 3),
         "missing_rollouts": missing,
     }
     for n in config.concurrency:

@@ -41,29 +41,33 @@ def bench_batch(repeats: int = 2000) -> float:
     return _median_ms(lambda: rollout_batch(statics, start, actions, uniforms), repeats)
 
 
-def bench_facade(render: bool, steps: int) -> float:
+def bench_facade(render: bool, steps: int, runs: int = 5) -> float:
+    """Median over `runs` runs of `steps` steps each, in steps per second."""
     c = Controller(scene=SCENE, renderImage=render, renderDepthImage=render)
     names = ["MoveAhead", "RotateRight", "MoveAhead", "RotateLeft", "MoveAhead", "RotateRight"]
-    t0 = time.perf_counter()
-    for i in range(steps):
-        e = c.step(action=names[i % len(names)])
-        if render:
-            _ = e.frame, e.depth_frame
-    return steps / (time.perf_counter() - t0)
+    rates = []
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        for i in range(steps):
+            e = c.step(action=names[i % len(names)])
+            if render:
+                _ = e.frame, e.depth_frame
+        rates.append(steps / (time.perf_counter() - t0))
+    return statistics.median(rates)
 
 
 def run_sim_bench(as_json: bool, quick: bool = False) -> int:
     n = 200 if quick else 1000
     out: dict[str, Any] = {
         "batch_k10_h5_ms": bench_batch(400 if quick else 2000),
-        "facade_steps_per_s": bench_facade(False, n),
-        "facade_render_steps_per_s": bench_facade(True, n // 4),
+        "facade_steps_per_s": bench_facade(False, n // 5),
+        "facade_render_steps_per_s": bench_facade(True, n // 20),
     }
     render = median_render_ms(load_scene(SCENE, 0), n=50)
     out["render_frame_ms"] = render["rgb_depth"]
     out["render_frame_boxes_ms"] = render["rgb_depth_boxes"]
     try:
-        from services.cli.thor_bench import thor_bridge_steps_per_s
+        from loadtest.thor_bench import thor_bridge_steps_per_s
     except ModuleNotFoundError:
         out["thor_bridge_steps_per_s"] = None
     else:

@@ -54,7 +54,7 @@ class PlannerClient:
         for attempt in range(self.retries + 1):
             try:
                 return _parse(self._http.post("/plan", json=_body(request)))
-            except httpx.ConnectError:
+            except (httpx.ConnectError, httpx.ConnectTimeout):
                 if attempt == self.retries:
                     raise
                 time.sleep(self.backoff_s * 2**attempt)
@@ -94,7 +94,7 @@ class AsyncPlannerClient:
         for attempt in range(self.retries + 1):
             try:
                 return _parse(await self._http.post("/plan", json=_body(request)))
-            except httpx.ConnectError:
+            except (httpx.ConnectError, httpx.ConnectTimeout):
                 if attempt == self.retries:
                     raise
                 await asyncio.sleep(self.backoff_s * 2**attempt)

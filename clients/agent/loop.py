@@ -14,8 +14,8 @@ from typing import Any
 
 from services.common.schemas.plan import Method, PlanRequest, PlanResponse
 from services.sim.controller import Controller
+from services.sim.paths import SUCCESS_RADIUS_M
 
-SUCCESS_RADIUS_M = 0.5
 MAX_STEPS = 100
 
 
@@ -39,14 +39,25 @@ class EpisodeRun:
     last_response: PlanResponse | None = None
 
 
-def distance_to_type(controller: Controller, object_type: str) -> float:
-    a = controller.last_event.metadata["agent"]["position"]
-    dists = [
-        math.hypot(o["position"]["x"] - a["x"], o["position"]["z"] - a["z"])
-        for o in controller.last_event.metadata["objects"]
+def target_positions(metadata: dict[str, Any], object_type: str) -> list[tuple[float, float]]:
+    """Where every instance of the target type is now (objects move when picked up)."""
+    return [
+        (float(o["position"]["x"]), float(o["position"]["z"]))
+        for o in metadata["objects"]
         if o["objectType"] == object_type and o["pickupable"]
     ]
-    return min(dists) if dists else math.inf
+
+
+def distance_to_type(controller: Controller, object_type: str) -> float:
+    """Horizontal metres from the agent's centre to the nearest target instance.
+
+    Success (ObjectNav, as in the paper) is this distance within SUCCESS_RADIUS_M, for any
+    instance of the target type; the evaluation harness uses this same rule.
+    """
+    md = controller.last_event.metadata
+    a = md["agent"]["position"]
+    targets = target_positions(md, object_type)
+    return min((math.hypot(x - a["x"], z - a["z"]) for x, z in targets), default=math.inf)
 
 
 def run_episode(

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from clients.agent.loop import distance_to_type
 from clients.eval.failures import classify
 from clients.eval.metrics import spl as spl_of
 from services.common.schemas.base import HistoryStep
@@ -240,8 +241,8 @@ def run_episode(
         p = np.asarray(xz, dtype=np.float64).reshape(1, 2)
         return float(min(f.at(p)[0] for f in fields))
 
-    def reached(xz: tuple[float, float]) -> bool:
-        return any(math.hypot(xz[0] - tx, xz[1] - tz) <= SUCCESS_RADIUS_M for tx, tz in targets)
+    def reached() -> bool:
+        return distance_to_type(ctrl, episode.target_type) <= SUCCESS_RADIUS_M
 
     start_xz = (episode.start_x, episode.start_z)
     shortest = geodesic(start_xz)
@@ -254,7 +255,7 @@ def run_episode(
     path_len = 0.0
     collisions = 0
     steps = 0
-    success = reached(_xz(agent))
+    success = reached()
     # diagnostics for the failure rules
     actions: list[str] = []
     failed_moves: list[bool] = []
@@ -330,7 +331,7 @@ def run_episode(
             )
         )
         geo_trace.append(geodesic(after))
-        success = reached(after)
+        success = reached()
 
     diag = {
         "failed_moves_last10": int(sum(failed_moves[-10:])),

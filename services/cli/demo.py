@@ -9,9 +9,10 @@ import httpx
 
 from clients.agent.client import PlannerClient, PlannerError
 from clients.agent.loop import StepLog, run_episode
+from services.common.background import BackgroundServer, free_port
 from services.common.schemas.plan import Method
 from services.common.settings import Settings
-from services.planner.background import BackgroundServer, free_port
+from services.planner.app import create_app
 from services.sim.scenes import load_scene
 from services.sim.topdown import save_png
 
@@ -34,7 +35,8 @@ def run_demo(out: str, *, scene: str, seed: int, method: str, port: int = 0) -> 
             f"{s.distance_m:5.2f} m to go{flag}"
         )
 
-    with BackgroundServer(settings) as srv, PlannerClient(srv.url) as client:
+    app = create_app(settings)
+    with BackgroundServer(app, settings.port) as srv, PlannerClient(srv.url) as client:
         try:
             run = run_episode(
                 client.plan,

@@ -7,7 +7,8 @@ Each term is normalised to a comparable scale:
   actions H, in [0, 1];
 - goal_progress: the reduction in estimated actions to the believed goal over the rollout
   (services/sim/cost_to_go.py: geodesic distance plus the turns needed to face the way to
-  go), divided by H, so in [-1, 1]; when that estimate is absent, geodesic metres gained over
+  go), divided by H, so in [-1, 1] (up to 2 with the pickup bonus below); when that estimate
+  is absent, geodesic metres gained over
   the most H moves can gain (H x 0.25 m); +1 more when a pickup goal ends with the goal object
   in hand; 0 while the goal has not been located;
 - action_likelihood: the geometric-mean probability of the actions, exp(mean log-prob), in (0, 1];

@@ -10,7 +10,7 @@ or not they are used, so a stream seeded per candidate gives the same draws in b
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from enum import IntEnum
 from typing import Final
 
@@ -201,7 +201,7 @@ def visible_mask(statics: Statics, state: BatchState, objects: IntArray | None =
         # Shorten the segment slightly so the object's own receptacle never hides it.
         ends = starts + (ends - starts) * 0.98
         crosses = segment_hits_boxes(starts, ends, statics.occluders)
-        tall = statics.occluder_top[None, :] > np.repeat(pos[:, :, 1].reshape(-1, 1), 1, axis=1)
+        tall = statics.occluder_top[None, :] > pos[:, :, 1].reshape(-1, 1)
         occluded = np.any(crosses & tall, axis=1).reshape(k, m)
         in_view &= ~occluded
     return np.asarray(in_view | held)
@@ -362,7 +362,3 @@ def step(
         s.obj_pos[holding, s.held[holding]] = _hand_position(s)[holding]
 
     return s, StepResult(success, outcome, blocker, severity, grasped, grasp_failed, dropped)
-
-
-def with_objects(state: BatchState, obj_pos: FloatArray) -> BatchState:
-    return replace(state, obj_pos=obj_pos)

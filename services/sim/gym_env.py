@@ -20,10 +20,9 @@ from services.common.actions import ACTIONS, Action
 from services.common.categories import OBJECT_TYPES
 from services.sim.controller import Controller
 from services.sim.layouts import ALL_SCENES
-from services.sim.paths import DistanceField, geodesic_field
+from services.sim.paths import SUCCESS_RADIUS_M, DistanceField, geodesic_field
 from services.sim.state import STATE_DIM, state_vector
 
-SUCCESS_RADIUS_M = 0.5
 BOUND = 100.0  # metres; every scene fits well inside
 
 

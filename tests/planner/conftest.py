@@ -6,9 +6,9 @@ import httpx
 import pytest
 from fastapi import FastAPI
 
+from services.common.background import BackgroundServer
 from services.common.settings import Settings
 from services.planner.app import create_app
-from services.planner.background import BackgroundServer, free_port
 
 
 @pytest.fixture
@@ -28,5 +28,5 @@ async def http(app: FastAPI) -> AsyncIterator[httpx.AsyncClient]:
 @pytest.fixture(scope="module")
 def live_server() -> Iterator[str]:
     """The real app under uvicorn on loopback, with a two-process rollout pool."""
-    with BackgroundServer(Settings(port=free_port(), local_workers=2)) as srv:
+    with BackgroundServer(create_app(Settings(local_workers=2))) as srv:
         yield srv.url

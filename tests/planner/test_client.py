@@ -5,7 +5,7 @@ import pytest
 
 from clients.agent.client import AsyncPlannerClient, PlannerClient, PlannerError
 from clients.agent.loop import run_episode
-from services.planner.background import free_port
+from services.common.background import free_port
 from tests.planner.factories import easy_start, plan_request
 
 

@@ -3,16 +3,13 @@
 from __future__ import annotations
 
 import asyncio
-import socket
-import threading
-import time
 from collections.abc import AsyncIterator, Iterator
 from typing import Any
 
 import httpx
 import pytest
-import uvicorn
 
+from services.common.background import BackgroundServer, free_port
 from services.common.schemas.inference import DetectRequest, ProposeRequest
 from services.common.settings import Settings
 from services.inference.app import create_app as create_inference_app
@@ -64,14 +61,8 @@ async def test_4xx_is_a_request_error_not_an_outage(inference_http: httpx.AsyncC
     assert err.value.status == 400
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 async def test_connection_refused_is_backend_unavailable() -> None:
-    proposer = HttpProposer(f"http://127.0.0.1:{_free_port()}", timeout_s=1.0)
+    proposer = HttpProposer(f"http://127.0.0.1:{free_port()}", timeout_s=1.0)
     with pytest.raises(BackendUnavailable, match="unreachable"):
         await proposer.propose(_propose())
     await proposer.aclose()
@@ -95,42 +86,12 @@ async def test_slow_service_times_out_as_backend_unavailable() -> None:
             await HttpProposer("http://x", timeout_s=0.2, client=client).propose(_propose())
 
 
-class _Server:
-    """A real uvicorn server on a loopback port, in a thread."""
-
-    def __init__(self, app: Any) -> None:
-        self.port = _free_port()
-        config = uvicorn.Config(app, host="127.0.0.1", port=self.port, log_level="warning")
-        self.server = uvicorn.Server(config)
-        self.thread = threading.Thread(target=self.server.run, daemon=True)
-
-    @property
-    def url(self) -> str:
-        return f"http://127.0.0.1:{self.port}"
-
-    def __enter__(self) -> _Server:
-        self.thread.start()
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline:
-            try:
-                if httpx.get(f"{self.url}/readyz", timeout=1.0).status_code == 200:
-                    return self
-            except httpx.TransportError:
-                pass
-            time.sleep(0.05)
-        raise TimeoutError(f"server on {self.url} did not become ready")
-
-    def __exit__(self, *exc: object) -> None:
-        self.server.should_exit = True
-        self.thread.join(timeout=10)
-
-
 @pytest.fixture
 def servers() -> Iterator[tuple[str, str]]:
     """Inference service + planner service (proposer and detector = http), both on loopback."""
     from services.planner.app import create_app as create_planner_app
 
-    with _Server(create_inference_app(Settings.model_validate({}))) as inf:
+    with BackgroundServer(create_inference_app(Settings.model_validate({}))) as inf:
         planner_settings = Settings.model_validate(
             {
                 "proposer": "http",
@@ -140,7 +101,7 @@ def servers() -> Iterator[tuple[str, str]]:
                 "inference_fallback": True,
             }
         )
-        with _Server(create_planner_app(planner_settings)) as planner:
+        with BackgroundServer(create_planner_app(planner_settings)) as planner:
             yield inf.url, planner.url
 
 
@@ -185,13 +146,13 @@ def test_planner_falls_back_and_flags_degraded_when_inference_is_down() -> None:
     settings = Settings.model_validate(
         {
             "proposer": "http",
-            "inference_url": f"http://127.0.0.1:{_free_port()}",
+            "inference_url": f"http://127.0.0.1:{free_port()}",
             "inference_timeout_s": 0.5,
             "local_workers": 0,
             "inference_fallback": True,
         }
     )
-    with _Server(create_planner_app(settings)) as planner:
+    with BackgroundServer(create_planner_app(settings)) as planner:
         run = _episode(planner.url, steps=2)
     assert run.log and all("proposer_fallback" in s.degraded for s in run.log)
 
@@ -213,13 +174,13 @@ def test_full_episode_with_the_tiny_llava_and_detr_over_http(tmp_path: Any) -> N
         "detr_path": str(paths.detr),
         "device": "cpu",
     }
-    with _Server(create_inference_app(Settings.model_validate(settings))) as inf:
+    with BackgroundServer(create_inference_app(Settings.model_validate(settings))) as inf:
         from services.planner.app import create_app as create_planner_app
 
         planner_settings = Settings.model_validate(
             {"proposer": "http", "inference_url": inf.url, "local_workers": 0}
         )
-        with _Server(create_planner_app(planner_settings)) as planner:
+        with BackgroundServer(create_planner_app(planner_settings)) as planner:
             run = _episode(planner.url, steps=3)
         models = httpx.get(f"{inf.url}/v1/models").json()
     assert run.steps == 3 and all(not s.degraded for s in run.log)

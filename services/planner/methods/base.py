@@ -5,7 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Protocol
 
-from services.common.actions import Action
 from services.common.schemas.plan import CandidateOut, PlanRequest
 from services.common.schemas.rollout import Belief
 from services.planner.executors.base import RolloutExecutor
@@ -31,10 +30,6 @@ class Decision:
     propose_ms: float = 0.0
     simulate_ms: float = 0.0
     score_ms: float = 0.0
-
-    @property
-    def sequence(self) -> list[Action]:
-        return list(self.candidates[self.chosen].actions)
 
 
 class PlanningMethod(Protocol):

@@ -38,6 +38,10 @@ class Node:
         return self.value / self.visits if self.visits else 0.0
 
 
+def _score_or_worst(score: float | None) -> float:
+    return -math.inf if score is None else score
+
+
 def ucb1(parent: Node, child: Node, c: float = UCB_C) -> float:
     if child.visits == 0:
         return math.inf
@@ -108,7 +112,8 @@ class MCTS:
                 ProposedSequence(actions=s, logprob=lp * len(s), mean_logprob=lp) for s in seqs
             ]
             ev = await simulate_and_score(ctx, props)
-            rollouts += len(seqs) if ev.rollouts else 0
+            # Each scored sequence is one MCTS rollout (identical ones share a simulation).
+            rollouts += sum(1 for c in ev.candidates if c.score is not None)
             sim_ms += ev.simulate_ms
             score_ms += ev.score_ms
             degraded += [d for d in ev.degraded if d not in degraded]
@@ -122,7 +127,7 @@ class MCTS:
         )
         chosen = max(
             (i for i, c in enumerate(all_candidates) if c.actions[0] == best_action),
-            key=lambda i: (all_candidates[i].score or -math.inf, -i),
+            key=lambda i: (_score_or_worst(all_candidates[i].score), -i),
         )
         return Decision(
             chosen=chosen,

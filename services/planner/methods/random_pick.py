@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from services.planner.methods.base import Decision, StepContext
+from services.planner.methods.counterfactual import DEFAULT_TEMPERATURE
 from services.planner.methods.evaluate import propose, sampling, unsimulated
 
 
@@ -13,7 +14,7 @@ class RandomPick:
 
     async def choose(self, ctx: StepContext) -> Decision:
         r = ctx.request
-        t, p = sampling(ctx, 0.7)
+        t, p = sampling(ctx, DEFAULT_TEMPERATURE)
         seqs, ms = await propose(ctx, r.k, t, p)
         rng = np.random.default_rng(np.random.SeedSequence([r.seed, 31]))
         return Decision(

@@ -7,6 +7,7 @@ statistics are written from the whole file.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import sys
@@ -147,6 +148,7 @@ def run_suite(
         seeds = tuple(seeds)[:1]
         episodes = episodes or QUICK_EPISODES
     eps = load_episodes(split, limit=episodes, path=episodes_path)
+    check_manifest(Path(out_dir), s)
     results, computed, skipped = run_tasks(
         s.configs, eps, seeds, out_dir, workers=workers, planner_url=planner_url, progress=progress
     )
@@ -160,6 +162,37 @@ def run_suite(
             elapsed_s=elapsed, command=command,
         )  # fmt: skip
     return RunSummary(Path(out_dir), results, computed, skipped, elapsed, report_path)
+
+
+class ManifestMismatch(ValueError):
+    """DIR already holds results of differently configured methods under the same names."""
+
+
+def check_manifest(out_dir: Path, suite: Suite) -> None:
+    """Resumption is keyed by (method name, episode, seed): refuse to mix two configurations.
+
+    DIR/run.json records every method's K, H, weights and temperature; a later run into the
+    same DIR must agree for the methods they share, or it would skip work it never did.
+    """
+    configs = {c.name: _config_fingerprint(c) for c in suite.configs}
+    path = out_dir / "run.json"
+    if path.exists():
+        recorded: dict[str, Any] = json.loads(path.read_text())
+        clash = [n for n, fp in configs.items() if n in recorded and recorded[n] != fp]
+        if clash:
+            raise ManifestMismatch(
+                f"{out_dir} holds results of {', '.join(clash)} run with other settings "
+                f"(K, H or weights); use another --out"
+            )
+        configs = {**recorded, **configs}
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(configs, indent=1, sort_keys=True))
+
+
+def _config_fingerprint(c: MethodConfig) -> dict[str, Any]:
+    fp = dataclasses.asdict(c)
+    fp.pop("name", None)
+    return fp
 
 
 def by_method(results: Sequence[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:

@@ -158,3 +158,15 @@ def test_cli_errors() -> None:
                  ["eval", "--suite", "table1", "--planner-url", "ftp://x"]):  # fmt: skip
         args = parser.parse_args(argv)
         assert args.func(args) == 2
+
+
+def test_resuming_with_other_settings_under_the_same_names_is_refused(tmp_path: Path) -> None:
+    from clients.eval.harness import ManifestMismatch
+
+    _run(tmp_path / "a")
+    other = shrink(get_suite("table1"), k=3, h=3)  # same method names, another K
+    with pytest.raises(ManifestMismatch, match="other settings"):
+        ours5 = tuple(c for c in other.configs if c.name == "Ours(K=5)")
+        run_suite(Suite(other.name, ours5, other.reference, other.paper),
+                  split="val", seeds=[42], out_dir=tmp_path / "a", episodes=2, workers=1,
+                  progress=False, command="test")  # fmt: skip

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import asyncio
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -26,6 +25,7 @@ import numpy as np
 
 from loadtest.stats import percentile
 from services.common.actions import NAVIGATION_ACTIONS
+from services.common.processes import stop_all
 from services.common.schemas.rollout import Belief, CandidateSpec
 from services.planner.executors.local import LocalExecutor
 from services.planner.executors.redis_executor import RedisExecutor
@@ -202,15 +202,7 @@ async def _wait_for_workers(
 
 
 def _stop_workers(procs: Sequence[subprocess.Popen[bytes]]) -> None:
-    for p in procs:
-        if p.poll() is None:
-            p.send_signal(signal.SIGTERM)
-    for p in procs:
-        try:
-            p.wait(10)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait()
+    stop_all(procs, timeout_s=10)
 
 
 def format_report(r: Report) -> str:

@@ -50,6 +50,7 @@ def _serve(args: argparse.Namespace) -> int:
     import uvicorn
     from pydantic import ValidationError
 
+    from services.common.processes import stop_all
     from services.common.settings import Settings
     from services.planner.app import create_app
 
@@ -93,13 +94,7 @@ def _serve(args: argparse.Namespace) -> int:
             create_app(settings), host=settings.host, port=settings.port, log_level="warning"
         )
     finally:
-        for w in workers:
-            w.terminate()
-        for w in workers:
-            try:
-                w.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                w.kill()
+        stop_all(workers, timeout_s=15)
     return 0
 
 

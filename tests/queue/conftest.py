@@ -7,7 +7,6 @@ free port for the session. Every test gets its own key prefix and its keys are d
 from __future__ import annotations
 
 import os
-import signal
 import subprocess
 import sys
 import uuid
@@ -18,6 +17,7 @@ import pytest
 import redis as redis_sync
 from queue_helpers import RedisServer, answers, make_belief
 
+from services.common.processes import stop_all
 from services.common.schemas.rollout import Belief
 from services.rollout_queue.keys import QueueKeys
 
@@ -104,14 +104,7 @@ def spawn_worker(redis_url: str, prefix: str) -> Iterator[WorkerSpawner]:
         return p
 
     yield spawn
+    stop_all(procs, timeout_s=5)
     for p in procs:
-        if p.poll() is None:
-            p.send_signal(signal.SIGTERM)
-    for p in procs:
-        try:
-            p.wait(5)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait()
         if p.stderr is not None:
             p.stderr.close()

@@ -168,6 +168,8 @@ class RedisExecutor:
         result.missing = [c.index for c in candidates if c.index not in got.trajectories]
         if result.missing:
             result.degraded.append("rollout_deadline")
+        if got.invalid:  # a worker of another version, or a corrupted reply: say so
+            result.degraded.append("invalid_rollout_reply")
         timing = QueueTiming(
             total_ms=(time.perf_counter() - t0) * 1000.0,
             submit_ms=(submitted - t0) * 1000.0,

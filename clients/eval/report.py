@@ -14,6 +14,7 @@ from typing import Any
 from clients.eval.failures import CATEGORIES, breakdown
 from clients.eval.metrics import LABELS, aggregate, stage_breakdown
 from clients.eval.plots import bar_chart, ksweep_plot
+from clients.eval.selection import rank_configs
 from clients.eval.stats import compare
 from clients.eval.suites import PAPER_KSWEEP_SUCCESS, Suite
 from services.sim.episodes import PAPER_STATS, Episode, episode_stats
@@ -83,6 +84,8 @@ def render(
         row.append(_num("{:.1f}", a["plan_ms"][0]))
         lines.append("| " + " | ".join(row) + " |")
     lines.append("")
+    if suite.name == "grid":
+        lines += _weight_selection(suite, aggs)
     # differences stated plainly
     ref = aggs.get(suite.reference)
     if suite.paper:
@@ -185,6 +188,34 @@ def render(
         lines.append(f"- {k}: {v}")
     lines.append("")
     return "\n".join(lines)
+
+
+def _weight_selection(suite: Suite, aggs: dict[str, dict[str, tuple[float, float]]]) -> list[str]:
+    ranked = rank_configs(suite.configs, aggs)
+    if not ranked:
+        return []
+    best = ranked[0]
+    place = next((i + 1 for i, c in enumerate(ranked) if c.name == suite.reference), None)
+    lines = [
+        "## Weight selection",
+        "",
+        "Rule (clients/eval/selection.py): highest mean success, then fewest collisions, then "
+        "highest SPL.",
+        "",
+        f"Chosen: **{best.name}** (w1 collision, w2 goal, w3 likelihood, w4 exploration). The "
+        f"paper's choice, {suite.reference}, ranks {place} of {len(ranked)} here.",
+        "",
+        "| Rank | Weights | Succ.(%) | Coll. | SPL |",
+        "|---|---|---|---|---|",
+    ]
+    for i, c in enumerate(ranked[:10]):
+        a = aggs[c.name]
+        lines.append(
+            f"| {i + 1} | {c.name} | {a['success'][0]:.1f} | {a['collisions'][0]:.2f} "
+            f"| {a['spl'][0]:.3f} |"
+        )
+    lines.append("")
+    return lines
 
 
 def write_report(

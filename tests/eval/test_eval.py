@@ -170,3 +170,15 @@ def test_resuming_with_other_settings_under_the_same_names_is_refused(tmp_path: 
         run_suite(Suite(other.name, ours5, other.reference, other.paper),
                   split="val", seeds=[42], out_dir=tmp_path / "a", episodes=2, workers=1,
                   progress=False, command="test")  # fmt: skip
+
+
+def test_weight_selection_prefers_success_then_fewer_collisions() -> None:
+    from clients.eval.selection import rank_configs
+
+    grid = get_suite("grid").configs[:3]
+    aggs = {
+        grid[0].name: {"success": (40.0, 1.0), "collisions": (3.0, 0.1), "spl": (0.3, 0.0)},
+        grid[1].name: {"success": (45.0, 1.0), "collisions": (4.0, 0.1), "spl": (0.2, 0.0)},
+        grid[2].name: {"success": (45.0, 1.0), "collisions": (2.0, 0.1), "spl": (0.1, 0.0)},
+    }
+    assert [c.name for c in rank_configs(grid, aggs)] == [grid[2].name, grid[1].name, grid[0].name]

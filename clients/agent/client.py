@@ -21,6 +21,10 @@ class PlannerError(RuntimeError):
         self.status = status
         self.detail = detail
 
+    def __reduce__(self) -> tuple[type[PlannerError], tuple[int, Any]]:
+        # Rebuilt from (status, detail), so it survives a trip out of a worker process.
+        return (PlannerError, (self.status, self.detail))
+
 
 def _body(request: PlanRequest) -> dict[str, Any]:
     return request.model_dump(mode="json", by_alias=True, exclude_none=True)

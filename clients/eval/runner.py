@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from clients.agent.client import PlannerClient
 from clients.agent.loop import distance_to_type
 from clients.eval.failures import classify
 from clients.eval.metrics import spl as spl_of
@@ -162,28 +163,18 @@ class InProcessPlanner:
         return asyncio.run(self._planner.plan(request))
 
 
-class HttpPlanner:
-    """A running planner service: POST URL/plan with the same PlanRequest JSON."""
-
-    def __init__(self, url: str, timeout_s: float = 60.0) -> None:
-        import httpx
-
-        self._url = url.rstrip("/") + "/plan"
-        self._client = httpx.Client(timeout=timeout_s)
-
-    def plan(self, request: PlanRequest) -> PlanResponse:
-        body = request.model_dump(mode="json", by_alias=True, exclude_none=True)
-        resp = self._client.post(self._url, json=body)
-        resp.raise_for_status()
-        return PlanResponse.model_validate(resp.json())
-
-
+# One planner per worker process and URL, built on first use and kept for the episodes that
+# process runs (like the local executor's per-process simulator): building one per episode
+# would rebuild scene caches and HTTP connections every time.
 _PLANNERS: dict[str | None, Any] = {}
 
 
 def get_planner(planner_url: str | None = None) -> Any:
+    """The in-process core, or a PlannerClient for a running planner service at planner_url."""
     if planner_url not in _PLANNERS:
-        _PLANNERS[planner_url] = HttpPlanner(planner_url) if planner_url else InProcessPlanner()
+        _PLANNERS[planner_url] = (
+            PlannerClient(planner_url, timeout_s=60.0) if planner_url else InProcessPlanner()
+        )
     return _PLANNERS[planner_url]
 
 

@@ -37,6 +37,7 @@ def _fail(msg: str) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
+    from clients.agent.client import PlannerError
     from clients.eval.harness import run_suite
     from clients.eval.suites import SUITES
 
@@ -75,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as e:
         return _fail(str(e))
     except Exception as e:  # a planner over HTTP that is down or answers an error
-        if type(e).__module__.startswith("httpx"):
+        if isinstance(e, PlannerError) or type(e).__module__.startswith("httpx"):
             return _fail(f"planner at {url}: {e}")
         raise
     print(

@@ -182,3 +182,24 @@ def test_weight_selection_prefers_success_then_fewer_collisions() -> None:
         grid[2].name: {"success": (45.0, 1.0), "collisions": (2.0, 0.1), "spl": (0.1, 0.0)},
     }
     assert [c.name for c in rank_configs(grid, aggs)] == [grid[2].name, grid[1].name, grid[0].name]
+
+
+def test_against_a_running_planner_gives_the_in_process_results(tmp_path: Path) -> None:
+    """--planner-url: the same episodes over HTTP (a 2-process rollout pool behind it) give
+    exactly the in-process results: rollouts are split-invariant and seeded per candidate."""
+    from services.common.background import BackgroundServer
+    from services.common.settings import Settings
+    from services.planner.app import create_app
+
+    inproc = _run(tmp_path / "local")
+    with BackgroundServer(create_app(Settings(local_workers=2))) as srv:
+        remote = run_suite(_tiny(), split="val", seeds=[42], out_dir=tmp_path / "http",
+                           episodes=2, workers=1, progress=False, command="test",
+                           planner_url=srv.url)  # fmt: skip
+
+    def view(results: list[dict[str, object]]) -> list[dict[str, object]]:
+        rows = [{k: v for k, v in r.items() if k not in ("plan_ms", "stage_ms")} for r in results]
+        return sorted(rows, key=lambda r: (str(r["method"]), str(r["episode_id"])))
+
+    assert len(remote.results) == 4
+    assert view(remote.results) == view(inproc.results)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import multiprocessing
 import os
 import time
 from collections.abc import Sequence
@@ -52,7 +53,13 @@ class LocalExecutor:
         self._inline = RolloutSimulator()
         self._pool: ProcessPoolExecutor | None = None
         if workers > 0:
-            self._pool = ProcessPoolExecutor(max_workers=workers, initializer=_init_worker)
+            # "spawn", not fork: a forked child would inherit the server's signal handlers and
+            # threads (uvicorn's), ignore SIGTERM and could outlive the service.
+            self._pool = ProcessPoolExecutor(
+                max_workers=workers,
+                initializer=_init_worker,
+                mp_context=multiprocessing.get_context("spawn"),
+            )
 
     async def warm_up(self) -> None:
         """Start every pool process now rather than on the first plan."""
@@ -103,5 +110,7 @@ class LocalExecutor:
 
     async def aclose(self) -> None:
         if self._pool is not None:
-            self._pool.shutdown(wait=False, cancel_futures=True)
+            # Join the pool processes: uvicorn re-raises SIGTERM right after shutdown, and
+            # processes left to exit on their own would outlive the service.
+            self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None

@@ -40,6 +40,10 @@ def _parse(resp: httpx.Response) -> PlanResponse:
     return PlanResponse.model_validate_json(resp.content)
 
 
+# The request never reached the planner: safe to send again. Timeouts and HTTP errors are not.
+RETRYABLE = (httpx.ConnectError, httpx.ConnectTimeout)
+
+
 class PlannerClient:
     def __init__(
         self,
@@ -58,7 +62,7 @@ class PlannerClient:
         for attempt in range(self.retries + 1):
             try:
                 return _parse(self._http.post("/plan", json=_body(request)))
-            except (httpx.ConnectError, httpx.ConnectTimeout):
+            except RETRYABLE:
                 if attempt == self.retries:
                     raise
                 time.sleep(self.backoff_s * 2**attempt)
@@ -98,7 +102,7 @@ class AsyncPlannerClient:
         for attempt in range(self.retries + 1):
             try:
                 return _parse(await self._http.post("/plan", json=_body(request)))
-            except (httpx.ConnectError, httpx.ConnectTimeout):
+            except RETRYABLE:
                 if attempt == self.retries:
                     raise
                 await asyncio.sleep(self.backoff_s * 2**attempt)

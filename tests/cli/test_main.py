@@ -36,45 +36,36 @@ def test_no_command_prints_help_and_exits_2(capsys: pytest.CaptureFixture[str]) 
     assert "COMMAND" in capsys.readouterr().err
 
 
-def test_bad_user_input_is_a_message_and_exit_2() -> None:
-    out = subprocess.run(
-        [sys.executable, "-m", "services.cli.main", "demo", "--scene", "FloorPlan999"],
+def _cli(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "services.cli.main", *args],
         capture_output=True,
         text=True,
         timeout=120,
     )
+
+
+def test_bad_user_input_is_a_message_and_exit_2() -> None:
+    out = _cli("demo", "--scene", "FloorPlan999")
     assert out.returncode == 2
     assert "FloorPlan999" in out.stderr and "Traceback" not in out.stderr
 
 
 def test_serve_rejects_a_bad_redis_url() -> None:
-    out = subprocess.run(
-        [sys.executable, "-m", "services.cli.main", "serve", "--queue", "http://nope"],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    out = _cli("serve", "--queue", "http://nope")
     assert out.returncode == 2
     assert "redis_url" in out.stderr and "Traceback" not in out.stderr
 
 
 def test_worker_rejects_bad_backend_options_cleanly() -> None:
-    out = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "services.cli.main",
-            "worker",
-            "--redis",
-            "redis://127.0.0.1:1/0",
-            "--backend",
-            "ai2thor",
-            "--backend-opt",
-            "bogus=1",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=120,
+    out = _cli(
+        "worker",
+        "--redis",
+        "redis://127.0.0.1:1/0",
+        "--backend",
+        "ai2thor",
+        "--backend-opt",
+        "bogus=1",
     )
     assert out.returncode == 2
     assert "bogus" in out.stderr and "Traceback" not in out.stderr

@@ -10,11 +10,12 @@ sentencepiece vocabularies (LLaVA's Llama tokenizer) attach a space to the first
 from __future__ import annotations
 
 import re
+import time
 from dataclasses import dataclass
 from typing import Final
 
 from services.common.actions import ACTIONS, Action
-from services.common.schemas.inference import ProposeRequest
+from services.common.schemas.inference import ProposedSequence, ProposeRequest, ProposeResponse
 
 PROMPT_VERSION: Final = "foresight-propose-v1"
 SEPARATOR: Final = ", "
@@ -125,3 +126,28 @@ def conversation(prompt: Prompt) -> list[dict[str, object]]:
         content.append({"type": "image"})
     content.append({"type": "text", "text": prompt.text})
     return [{"role": "user", "content": content}]
+
+
+def sampled_sequence(text: str, logprob: float, h: int) -> ProposedSequence:
+    """One grammar-constrained sample as the wire returns it (log-prob sum and per-action mean)."""
+    return ProposedSequence(
+        actions=parse_actions(text, h), logprob=logprob, mean_logprob=logprob / h, text=text
+    )
+
+
+def model_response(
+    request: ProposeRequest,
+    sequences: list[ProposedSequence],
+    *,
+    backend: str,
+    model: str,
+    started: float,
+) -> ProposeResponse:
+    """The response of a model backend, stamped with the prompt version and the elapsed time."""
+    return ProposeResponse(
+        sequences=sequences,
+        backend=backend,
+        model=model,
+        prompt_version=build_prompt(request).version,
+        elapsed_ms=(time.perf_counter() - started) * 1000.0,
+    )

@@ -13,15 +13,9 @@ from services.planner.app import create_app
 from services.planner.executors.redis_executor import RedisExecutor
 from services.rollout_queue.connection import connect
 from services.rollout_queue.keys import QueueKeys
+from tests.planner.factories import plan_body
 
-BODY: dict[str, Any] = {
-    "scene": {"name": "FloorPlan201", "placement_seed": 0},
-    "goal": {"object_type": "TeddyBear"},
-    "state": {"position": {"x": 4.0, "y": 0.9, "z": 4.0}, "rotation": 0.0},
-    "K": 6,
-    "H": 4,
-    "seed": 3,
-}
+BODY: dict[str, Any] = plan_body()  # the planner tests' request
 
 
 def _wait_ready(client: TestClient, timeout_s: float) -> dict[str, Any]:

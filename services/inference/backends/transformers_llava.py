@@ -28,7 +28,7 @@ from transformers import (
     TopPLogitsWarper,
 )
 
-from services.common.schemas.inference import ProposedSequence, ProposeRequest, ProposeResponse
+from services.common.schemas.inference import ProposeRequest, ProposeResponse
 from services.inference.grammar_processor import (
     ActionGrammar,
     ActionGrammarLogitsProcessor,
@@ -36,7 +36,12 @@ from services.inference.grammar_processor import (
     token_strings,
 )
 from services.inference.images import decode_image
-from services.inference.prompting import build_prompt, conversation, parse_actions
+from services.inference.prompting import (
+    build_prompt,
+    conversation,
+    model_response,
+    sampled_sequence,
+)
 
 
 def resolve_device(device: str) -> str:
@@ -180,20 +185,13 @@ class TransformersLlavaProposer:
     def propose_sync(self, request: ProposeRequest) -> ProposeResponse:
         start = time.perf_counter()
         gen = self.generate(request)
-        seqs: list[ProposedSequence] = []
-        for text, lp in zip(gen.texts, gen.token_logprobs.sum(dim=1).tolist(), strict=True):
-            actions = parse_actions(text, request.h)  # cannot fail: the grammar decided each token
-            seqs.append(
-                ProposedSequence(
-                    actions=actions, logprob=lp, mean_logprob=lp / request.h, text=text
-                )
-            )
-        return ProposeResponse(
-            sequences=seqs,
-            backend=self.name,
-            model=self.model_name,
-            prompt_version=build_prompt(request).version,
-            elapsed_ms=(time.perf_counter() - start) * 1000.0,
+        # Parsing cannot fail: the grammar decided each token.
+        seqs = [
+            sampled_sequence(text, lp, request.h)
+            for text, lp in zip(gen.texts, gen.token_logprobs.sum(dim=1).tolist(), strict=True)
+        ]
+        return model_response(
+            request, seqs, backend=self.name, model=self.model_name, started=start
         )
 
     async def propose(self, request: ProposeRequest) -> ProposeResponse:

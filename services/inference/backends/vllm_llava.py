@@ -26,7 +26,8 @@ from services.inference.prompting import (
     build_prompt,
     conversation,
     max_answer_chars,
-    parse_actions,
+    model_response,
+    sampled_sequence,
 )
 from services.policies.protocols import BackendUnavailable
 
@@ -136,23 +137,13 @@ class VllmLlavaProposer:
         for completion in final.outputs:
             if completion.finish_reason not in ("stop", "length") or completion.text is None:
                 raise RuntimeError(f"vLLM sample ended with {completion.finish_reason!r}")
-            lp = float(completion.cumulative_logprob)
             seqs.append(
-                ProposedSequence(
-                    actions=parse_actions(completion.text, request.h),
-                    logprob=lp,
-                    mean_logprob=lp / request.h,
-                    text=completion.text,
-                )
+                sampled_sequence(completion.text, float(completion.cumulative_logprob), request.h)
             )
         while len(seqs) < request.k:  # greedy: one sample, repeated
             seqs.append(seqs[len(seqs) % max(1, len(final.outputs))])
-        return ProposeResponse(
-            sequences=seqs,
-            backend=self.name,
-            model=self.model_name,
-            prompt_version=build_prompt(request).version,
-            elapsed_ms=(time.perf_counter() - start) * 1000.0,
+        return model_response(
+            request, seqs, backend=self.name, model=self.model_name, started=start
         )
 
     async def aclose(self) -> None:

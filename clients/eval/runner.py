@@ -13,7 +13,6 @@ ClosedLoopAgent.
 from __future__ import annotations
 
 import asyncio
-import json
 import math
 import os
 from collections.abc import Sequence
@@ -34,6 +33,7 @@ from services.sim.scenes import load_layout
 
 FALSE_BELIEF_M = 1.0  # a believed target farther than this from every real instance is false
 
+_DEFAULT_WEIGHTS = Weights()
 SPLITS = {"val": "validation", "validation": "validation", "test": "test"}
 
 
@@ -45,10 +45,10 @@ class MethodConfig:
     method: str = "counterfactual"
     k: int = 10
     h: int = 5
-    w_collision: float = 1.5
-    w_goal: float = 1.0
-    w_likelihood: float = 0.3
-    w_exploration: float = 0.1
+    w_collision: float = _DEFAULT_WEIGHTS.collision
+    w_goal: float = _DEFAULT_WEIGHTS.goal
+    w_likelihood: float = _DEFAULT_WEIGHTS.likelihood
+    w_exploration: float = _DEFAULT_WEIGHTS.exploration
     temperature: float | None = None
 
     @property
@@ -92,13 +92,6 @@ class EpisodeResult:
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> EpisodeResult:
         return cls(**d)
-
-    def deterministic_view(self) -> dict[str, Any]:
-        """Everything except the timings, for determinism comparisons."""
-        d = self.to_dict()
-        d.pop("plan_ms")
-        d.pop("stage_ms")
-        return d
 
 
 # --- episodes ---------------------------------------------------------------------------------
@@ -327,7 +320,3 @@ def _counts(items: Sequence[Any]) -> dict[Any, int]:
     for it in items:
         out[it] = out.get(it, 0) + 1
     return out
-
-
-def result_line(result: EpisodeResult) -> str:
-    return json.dumps(result.to_dict(), sort_keys=True)

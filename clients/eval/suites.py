@@ -11,9 +11,10 @@ import itertools
 from dataclasses import dataclass, replace
 
 from clients.eval.runner import MethodConfig
+from services.common.schemas.inference import GREEDY_TEMPERATURE
 
 FULL = MethodConfig("Ours(K=10)", "counterfactual", k=10, h=5)
-GREEDY = MethodConfig("Greedy CoT", "greedy", k=1, h=5, temperature=0.2)
+GREEDY = MethodConfig("Greedy CoT", "greedy", k=1, h=5, temperature=GREEDY_TEMPERATURE)
 
 PAPER_TABLE1: dict[str, dict[str, tuple[float, float]]] = {
     "Greedy CoT": {"success": (67.3, 2.1), "collisions": (4.6, 0.3), "safe": (29.3, 1.8), "steps": (42.3, 3.2), "spl": (0.52, 0.03)},

@@ -45,8 +45,15 @@ class Settings(BaseSettings):
     )
     redis_fallback_local: bool = False
     candidates_per_job: int = Field(1, ge=1, le=64)
-    proposer: Literal["heuristic", "http", "openai"] = "heuristic"
-    detector: Literal["oracle", "http"] = "oracle"
+    # The planner's sources (where it gets proposals and detections), not to be confused with
+    # the inference service's `proposer_backend` / `detector_backend` (which model it runs).
+    proposer: Literal["heuristic", "http", "openai"] = Field(
+        "heuristic",
+        description="the planner's proposer: in process, the inference service, or OpenAI-style",
+    )
+    detector: Literal["oracle", "http"] = Field(
+        "oracle", description="the planner's detector: in process, or the inference service"
+    )
     inference_url: str = "http://127.0.0.1:8001"
     inference_timeout_s: float = Field(5.0, gt=0)
     inference_fallback: bool = True
@@ -130,8 +137,12 @@ class Settings(BaseSettings):
     # inference service
     inference_host: str = "127.0.0.1"
     inference_port: int = Field(8001, ge=0, le=65535)
-    proposer_backend: ProposerBackend = "heuristic"
-    detector_backend: DetectorBackend = "oracle"
+    proposer_backend: ProposerBackend = Field(
+        "heuristic", description="the model the inference service proposes with"
+    )
+    detector_backend: DetectorBackend = Field(
+        "oracle", description="the model the inference service detects with"
+    )
     llava_path: str | None = None
     detr_path: str | None = None
     device: str = "auto"

@@ -6,10 +6,10 @@ from typing import Annotated
 
 from fastapi import Depends, Query, Request
 
+from services.common.contracts import Detector, Proposer
 from services.common.http.errors import ApiError
 from services.inference.registry import Backends
 from services.inference.state import InferenceState
-from services.policies.protocols import Detector, Proposer
 
 
 async def get_state(request: Request) -> InferenceState:

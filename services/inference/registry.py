@@ -5,8 +5,8 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass, field
 
+from services.common.contracts import Detector, Proposer
 from services.common.settings import DETECTOR_BACKENDS, PROPOSER_BACKENDS, Settings
-from services.policies.protocols import Detector, Proposer
 
 log = logging.getLogger(__name__)
 

@@ -10,6 +10,7 @@ from fastapi import APIRouter, Request, Response
 from fastapi.responses import StreamingResponse
 from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
 
+from services.common.contracts import BackendUnavailable
 from services.common.http.cancellation import ClientGone, unless_disconnected
 from services.common.http.errors import PROMETHEUS_TEXT, ApiError, responses
 from services.common.schemas.inference import (
@@ -21,7 +22,6 @@ from services.common.schemas.inference import (
 )
 from services.inference.deps import BackendsDep, DetectorDep, ProposerDep, StateDep
 from services.inference.images import BadInput
-from services.policies.protocols import BackendUnavailable
 from services.policies.streaming import StreamEvent, stream_proposals
 
 log = logging.getLogger(__name__)

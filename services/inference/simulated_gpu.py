@@ -18,6 +18,7 @@ import asyncio
 import time
 from collections.abc import AsyncIterator, Awaitable, Callable
 
+from services.common.contracts import Detector, Proposer
 from services.common.cost_profile import CostProfile
 from services.common.schemas.inference import (
     DetectRequest,
@@ -26,7 +27,6 @@ from services.common.schemas.inference import (
     ProposeRequest,
     ProposeResponse,
 )
-from services.policies.protocols import Detector, Proposer
 from services.policies.streaming import StreamEvent, action_events
 
 

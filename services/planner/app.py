@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 from fastapi import FastAPI
 
+from services.common.contracts import Detector, Proposer
 from services.common.http.admission import AdmissionMiddleware, DeadlineSlots, InflightLimit
 from services.common.http.auth import OPEN_PATHS, BearerAuthMiddleware
 from services.common.http.body_limit import BodyLimitMiddleware
@@ -29,7 +30,6 @@ from services.planner.executors.factory import build_executor
 from services.planner.metrics import PlannerMetrics
 from services.planner.routes import router
 from services.policies.heuristic import HeuristicProposer
-from services.policies.protocols import Detector, Proposer
 from services.sim.layouts import ALL_SCENES
 from services.sim.simulate import prewarm
 

@@ -5,10 +5,13 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+import numpy as np
+
 from services.common.schemas.base import AgentPose, BelievedObject, Detection
 from services.common.schemas.plan import PlanRequest
 from services.common.schemas.rollout import Belief
 from services.policies.goal import choose_goal
+from services.sim.physics import angle_diff_deg
 from services.sim.scene import CAMERA_HEIGHT_M
 
 MERGE_RADIUS_M = 0.5
@@ -45,7 +48,7 @@ def in_view(
     if dist > reach_m:
         return False
     bearing = math.degrees(math.atan2(dx, dz))
-    off = (bearing - pose.rotation + 180.0) % 360.0 - 180.0
+    off = float(angle_diff_deg(np.asarray(bearing), np.asarray(float(pose.rotation))))
     below = math.degrees(math.atan2(CAMERA_HEIGHT_M - obj.position.y, max(dist, 1e-6)))
     half = fov_deg / 2 - VIEW_MARGIN_DEG
     return abs(off) <= half and abs(below - pose.horizon) <= half

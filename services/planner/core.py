@@ -13,6 +13,7 @@ import time
 from dataclasses import dataclass
 
 from services.common.clock import now_ms
+from services.common.contracts import BackendUnavailable, Detector, Proposer
 from services.common.schemas.base import BelievedObject, Detection
 from services.common.schemas.inference import DetectRequest
 from services.common.schemas.plan import Method, PlanRequest, PlanResponse, Timing
@@ -29,7 +30,6 @@ from services.planner.scoring import visited_cells
 from services.planner.warnings import agent_warnings
 from services.policies.heuristic import HeuristicProposer
 from services.policies.oracle import OracleDetector
-from services.policies.protocols import BackendUnavailable, Detector, Proposer
 from services.policies.streaming import streams
 from services.sim.scene import SceneLayout
 from services.sim.scenes import load_scene

@@ -13,7 +13,7 @@ from collections.abc import Awaitable
 from typing import TypeVar
 
 from services.common.clock import now_ms
-from services.policies.protocols import BackendUnavailable
+from services.common.contracts import BackendUnavailable
 
 T = TypeVar("T")
 

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import logging
 
+from services.common.contracts import BackendUnavailable
 from services.common.http.errors import ApiError, FieldError
 from services.planner.executors.base import ExecutorUnavailable
 from services.planner.remote import RemoteRequestError
-from services.policies.protocols import BackendUnavailable
 
 log = logging.getLogger("foresight.planner")
 

@@ -13,6 +13,7 @@ from typing import TypeVar
 import httpx
 from pydantic import BaseModel, TypeAdapter, ValidationError
 
+from services.common.contracts import BackendUnavailable
 from services.common.schemas.inference import (
     DetectRequest,
     DetectResponse,
@@ -21,7 +22,6 @@ from services.common.schemas.inference import (
     ProposeRequest,
     ProposeResponse,
 )
-from services.policies.protocols import BackendUnavailable
 from services.policies.streaming import StreamEvent
 
 R = TypeVar("R", bound=BaseModel)

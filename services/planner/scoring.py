@@ -25,7 +25,7 @@ from collections.abc import Iterable
 
 from services.common.actions import MOVE_STEP_M
 from services.common.schemas.plan import ScoreTerms, TrajectorySummary, Weights
-from services.common.schemas.rollout import Trajectory
+from services.common.schemas.rollout import EXPLORATION_CELL_M, Trajectory
 
 
 def score_terms(
@@ -79,6 +79,6 @@ def summarise(trajectory: Trajectory) -> TrajectorySummary:
 
 
 def visited_cells(
-    points: Iterable[tuple[float, float]], cell_m: float = 0.5
+    points: Iterable[tuple[float, float]], cell_m: float = EXPLORATION_CELL_M
 ) -> set[tuple[int, int]]:
     return {(math.floor(x / cell_m), math.floor(z / cell_m)) for x, z in points}

@@ -31,6 +31,7 @@ from services.common.actions import (
 from services.common.schemas.inference import ProposedSequence, ProposeRequest, ProposeResponse
 from services.policies.goal import choose_goal
 from services.policies.sampling import log_softmax, nucleus_probs, sample_rows
+from services.sim.physics import angle_diff_deg
 from services.sim.scene import CAMERA_HEIGHT_M
 
 MOVE: Final = ACTION_INDEX[Action.MOVE_AHEAD]
@@ -46,10 +47,6 @@ PRIOR: Final = np.array([1.0, 0.0, 0.0, -2.5, -2.5, -5.0, -6.0])
 REACH_M: Final = 0.55
 BUMP_MEMORY: Final = 12
 VERSION: Final = "heuristic-1"
-
-
-def _angle_diff(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
-    return np.asarray((a - b + 180.0) % 360.0 - 180.0)
 
 
 class HeuristicPolicy:
@@ -113,7 +110,7 @@ class HeuristicPolicy:
         if self.bumps.shape[0] == 0:
             return np.zeros(x.shape[0], dtype=bool)
         near = np.hypot(x[:, None] - self.bumps[None, :, 0], z[:, None] - self.bumps[None, :, 1])
-        turn = np.abs(_angle_diff(heading[:, None], self.bumps[None, :, 2]))
+        turn = np.abs(angle_diff_deg(heading[:, None], self.bumps[None, :, 2]))
         return np.asarray(np.any((near < 0.15) & (turn < 20.0), axis=1))
 
     def logits(
@@ -146,7 +143,7 @@ class HeuristicPolicy:
         gx, gy, gz = self.goal
         dist = np.hypot(gx - x, gz - z)
         bearing = np.mod(np.rad2deg(np.arctan2(gx - x, gz - z)), 360.0)
-        err = _angle_diff(bearing, heading)  # > 0: the goal is to the right
+        err = angle_diff_deg(bearing, heading)  # > 0: the goal is to the right
         aligned = np.cos(np.deg2rad(np.clip(err, -90, 90)))
         # Stuck in one place for several steps, a reflecting model stops insisting on the
         # straight line to the goal and considers turning away from it.

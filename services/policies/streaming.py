@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import AsyncGenerator, Sequence
 
 from services.common.actions import Action
+from services.common.contracts import Proposer
 from services.common.schemas.inference import (
     ProposeActionEvent,
     ProposeDoneEvent,
@@ -17,7 +18,6 @@ from services.common.schemas.inference import (
     ProposeRequest,
     ProposeResponse,
 )
-from services.policies.protocols import Proposer
 
 StreamEvent = ProposeActionEvent | ProposeDoneEvent
 

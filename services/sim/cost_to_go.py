@@ -23,11 +23,11 @@ from numpy.typing import NDArray
 
 from services.common.actions import HEADINGS, MOVE_STEP_M, ROTATE_STEP_DEG
 from services.sim.paths import DistanceField
-from services.sim.physics import first_blocker
+from services.sim.physics import angle_diff_deg, first_blocker
 from services.sim.scene import AGENT_RADIUS_M
 
 PLAN_RADIUS_M = 0.3
-_HEADINGS_DEG = np.arange(HEADINGS) * ROTATE_STEP_DEG
+_HEADINGS_DEG: NDArray[np.float64] = np.arange(HEADINGS, dtype=np.float64) * ROTATE_STEP_DEG
 _DIRS = np.stack([np.sin(np.deg2rad(_HEADINGS_DEG)), np.cos(np.deg2rad(_HEADINGS_DEG))], axis=1)
 
 
@@ -49,7 +49,7 @@ def actions_to_goal(
     nxt = field.at(ahead)
     blocked = first_blocker(ahead.reshape(-1, 2), boxes, AGENT_RADIUS_M).reshape(nxt.shape) >= 0
     nxt = np.where(blocked, np.inf, nxt)
-    turn = np.abs((_HEADINGS_DEG[None, :] - heading[:, None] + 180.0) % 360.0 - 180.0)
+    turn = np.abs(angle_diff_deg(_HEADINGS_DEG[None, :], heading[:, None]))
     via = np.round(turn / ROTATE_STEP_DEG) + 1.0 + nxt / MOVE_STEP_M
     best = np.min(via, axis=1)
     # Where no move leads anywhere free (quantised corners), fall back to distance alone.

@@ -15,6 +15,7 @@ import numpy as np
 
 from services.common.actions import ACTION_INDEX
 from services.common.schemas.rollout import (
+    EXPLORATION_CELL_M,
     Belief,
     CandidateSpec,
     CollisionEvent,
@@ -29,7 +30,6 @@ from services.sim.rollout import RolloutBatch, candidate_uniforms, rollout_batch
 from services.sim.scene import PlacedObject, Scene, SceneLayout
 from services.sim.scenes import load_layout
 
-CELL_M: Final = 0.5  # exploration cells
 BELIEVED_OBJECT_SIZE: Final = (0.12, 0.12, 0.12)
 
 
@@ -45,7 +45,7 @@ def prewarm(names: Sequence[str] | None = None) -> None:
 
 def cells_of(xz: np.ndarray) -> list[tuple[int, int]]:
     """Distinct exploration cells of a path, in order of first visit."""
-    cells = np.floor(np.asarray(xz) / CELL_M).astype(np.int64)
+    cells = np.floor(np.asarray(xz) / EXPLORATION_CELL_M).astype(np.int64)
     seen: dict[tuple[int, int], None] = {}
     for c in cells:
         seen.setdefault((int(c[0]), int(c[1])), None)

@@ -17,10 +17,10 @@ from pathlib import Path
 import pytest
 
 from services.common.background import free_port
+from services.common.contracts import NoValidSamples
 from services.common.schemas.inference import ProposeRequest
 from services.planner.openai_compat import OpenAIProposer
 from services.planner.remote import RemoteRequestError
-from services.policies.protocols import NoValidSamples
 from tests.planner.factories import plan_body
 from tests.planner.model_servers import serving
 from tests.planner.openai_helpers import openai_settings, plan_with

@@ -11,6 +11,7 @@ import httpx
 import pytest
 
 from services.common.background import BackgroundServer, free_port
+from services.common.contracts import BackendUnavailable
 from services.common.schemas.inference import DetectRequest, ProposeRequest, ProposeResponse
 from services.common.settings import Settings
 from services.inference.app import create_app as create_inference_app
@@ -19,7 +20,6 @@ from services.inference.registry import Backends
 from services.planner.remote import HttpDetector, HttpProposer, RemoteRequestError
 from services.policies.heuristic import HeuristicProposer
 from services.policies.oracle import OracleDetector
-from services.policies.protocols import BackendUnavailable
 
 
 def _propose(**kw: Any) -> ProposeRequest:

@@ -20,6 +20,11 @@ from services.common.schemas.base import (
 )
 from services.common.schemas.rollout import SceneRef
 
+# Sampling defaults of every proposer call and of the planning methods that sample.
+DEFAULT_TEMPERATURE = 0.7
+DEFAULT_TOP_P = 0.9
+GREEDY_TEMPERATURE = 0.2  # the greedy chain-of-thought baseline
+
 _Temperature = Annotated[float, Field(ge=0.0, le=2.0, allow_inf_nan=False, strict=True)]
 _TopP = Annotated[float, Field(gt=0.0, le=1.0, allow_inf_nan=False, strict=True)]
 
@@ -41,8 +46,10 @@ class ProposeRequest(WireModel):
     )
     k: Annotated[Int, Field(ge=1, le=64)] = Field(10, description="sequences to sample")
     h: Annotated[Int, Field(ge=1, le=20)] = Field(5, description="actions per sequence")
-    temperature: _Temperature = Field(0.7, description="sampling temperature (0 = greedy)")
-    top_p: _TopP = Field(0.9, description="nucleus sampling mass")
+    temperature: _Temperature = Field(
+        DEFAULT_TEMPERATURE, description="sampling temperature (0 = greedy)"
+    )
+    top_p: _TopP = Field(DEFAULT_TOP_P, description="nucleus sampling mass")
     seed: Seed = 0
 
 

@@ -24,6 +24,11 @@ from services.common.schemas.base import (
     Seed,
     WireModel,
 )
+from services.common.schemas.inference import (
+    DEFAULT_TEMPERATURE,
+    DEFAULT_TOP_P,
+    GREEDY_TEMPERATURE,
+)
 from services.common.schemas.rollout import SceneRef
 
 SERVICE_VERSION = "0.2.0"
@@ -129,9 +134,15 @@ class PlanRequest(WireModel):
     weights: Weights = Field(default_factory=Weights)
     temperature: (
         Annotated[float, Field(ge=0.0, le=2.0, allow_inf_nan=False, strict=True)] | None
-    ) = Field(None, description="sampling temperature; default: the method's (0.7, greedy 0.2)")
+    ) = Field(
+        None,
+        description=(
+            f"sampling temperature; default: the method's ({DEFAULT_TEMPERATURE},"
+            f" greedy {GREEDY_TEMPERATURE})"
+        ),
+    )
     top_p: Annotated[float, Field(gt=0.0, le=1.0, allow_inf_nan=False, strict=True)] | None = Field(
-        None, description="nucleus sampling mass; default 0.9"
+        None, description=f"nucleus sampling mass; default {DEFAULT_TOP_P}"
     )
     seed: Seed = 0
     deadline_ms: Annotated[

@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Final
 
 from pydantic import Field
 
 from services.common.actions import Action
 from services.common.schemas.base import AgentPose, BelievedObject, Goal, WireModel
+
+# The exploration grid: a trajectory reports its cells (floor(x / size), floor(z / size)) and the
+# planner compares them with the cells of the agent's history, so both sides use this one size.
+EXPLORATION_CELL_M: Final = 0.5
 
 
 class SceneRef(WireModel):
@@ -87,7 +91,10 @@ class Trajectory(WireModel):
     grasps: list[GraspEvent] = Field(default_factory=list)
     drops: list[DropEvent] = Field(default_factory=list)
     holding_goal: bool = False
-    cells_visited: list[tuple[int, int]] = Field(default_factory=list)
+    cells_visited: list[tuple[int, int]] = Field(
+        default_factory=list,
+        description=f"the {EXPLORATION_CELL_M} m floor cells the rollout passed, first visit order",
+    )
 
 
 class RolloutReply(WireModel):

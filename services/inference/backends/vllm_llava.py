@@ -19,6 +19,7 @@ import uuid
 from pathlib import Path
 from typing import Any
 
+from services.common.contracts import BackendUnavailable
 from services.common.schemas.inference import ProposedSequence, ProposeRequest, ProposeResponse
 from services.inference.images import decode_image
 from services.policies.prompting import (
@@ -29,7 +30,6 @@ from services.policies.prompting import (
     model_response,
     sampled_sequence,
 )
-from services.policies.protocols import BackendUnavailable
 
 
 def nested_quantization(path: str) -> str | None:

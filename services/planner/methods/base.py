@@ -6,10 +6,10 @@ from collections.abc import Awaitable
 from dataclasses import dataclass, field
 from typing import Protocol
 
+from services.common.contracts import Proposer
 from services.common.schemas.plan import CandidateOut, PlanRequest
 from services.common.schemas.rollout import Belief
 from services.planner.executors.base import RolloutExecutor
-from services.policies.protocols import Proposer
 
 
 @dataclass

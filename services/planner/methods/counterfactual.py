@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
+from services.common.schemas.inference import DEFAULT_TEMPERATURE
 from services.planner.methods.base import Decision, StepContext
 from services.planner.methods.evaluate import best_index, propose, sampling, simulate_and_score
 from services.planner.methods.streamed import propose_streamed
-
-DEFAULT_TEMPERATURE = 0.7
 
 
 class Counterfactual:

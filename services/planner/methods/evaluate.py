@@ -8,14 +8,14 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from services.common.actions import Action
-from services.common.schemas.inference import ProposedSequence, ProposeRequest
+from services.common.contracts import NoValidSamples
+from services.common.schemas.inference import DEFAULT_TOP_P, ProposedSequence, ProposeRequest
 from services.common.schemas.plan import CandidateOut, Degraded
 from services.common.schemas.rollout import CandidateSpec
 from services.planner.deadline import SIMULATE_RESERVE_SHARE, before
 from services.planner.executors.base import ExecutorResult
 from services.planner.methods.base import StepContext
 from services.planner.scoring import score_terms, summarise, total_score
-from services.policies.protocols import NoValidSamples
 
 
 @dataclass
@@ -78,10 +78,10 @@ def _note(ctx: StepContext, flag: Degraded) -> None:
 
 
 def sampling(ctx: StepContext, default_temperature: float) -> tuple[float, float]:
-    """The request's temperature and top-p, or the method's defaults (top-p 0.9)."""
+    """The request's temperature and top-p, or the method's defaults."""
     r = ctx.request
     t = default_temperature if r.temperature is None else r.temperature
-    return t, (0.9 if r.top_p is None else r.top_p)
+    return t, (DEFAULT_TOP_P if r.top_p is None else r.top_p)
 
 
 def unsimulated(seqs: Sequence[ProposedSequence]) -> list[CandidateOut]:

@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
+from services.common.schemas.inference import GREEDY_TEMPERATURE
 from services.planner.methods.base import Decision, StepContext
 from services.planner.methods.evaluate import propose, sampling, unsimulated
-
-GREEDY_TEMPERATURE = 0.2
 
 
 class Greedy:

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from services.common.schemas.inference import DEFAULT_TEMPERATURE
 from services.planner.methods.base import Decision, StepContext
-from services.planner.methods.counterfactual import DEFAULT_TEMPERATURE
 from services.planner.methods.evaluate import propose, sampling, unsimulated
 
 

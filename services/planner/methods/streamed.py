@@ -16,10 +16,10 @@ import time
 
 from services.common.actions import Action
 from services.common.clock import now_ms
+from services.common.contracts import BackendUnavailable
 from services.common.schemas.inference import ProposeActionEvent, ProposedSequence
 from services.planner.methods.base import StepContext
 from services.planner.methods.evaluate import Evaluated, propose_request, proposer_due, score
-from services.policies.protocols import BackendUnavailable
 from services.policies.streaming import Assembler, StreamOrderError, stream_proposals
 
 log = logging.getLogger(__name__)

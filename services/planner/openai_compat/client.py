@@ -16,9 +16,9 @@ from __future__ import annotations
 import httpx
 from pydantic import ValidationError
 
+from services.common.contracts import BackendUnavailable
 from services.planner.openai_compat.wire import ChatCompletion, error_message
 from services.planner.remote import RemoteRequestError
-from services.policies.protocols import BackendUnavailable
 
 _OUTAGES = frozenset({408, 429})
 

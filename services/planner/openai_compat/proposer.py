@@ -20,6 +20,7 @@ from typing import Any
 
 import httpx
 
+from services.common.contracts import NoValidSamples
 from services.common.schemas.inference import ProposedSequence, ProposeRequest, ProposeResponse
 from services.common.settings import Settings
 from services.planner.openai_compat.client import ChatCompletionsClient
@@ -37,7 +38,6 @@ from services.planner.openai_compat.wire import (
     image_data_url,
 )
 from services.policies.prompting import GrammarError, build_prompt
-from services.policies.protocols import NoValidSamples
 
 log = logging.getLogger("foresight.planner.openai")
 

@@ -1,4 +1,10 @@
-"""Perception into belief: detections (given, detected or oracle) merged with the memory."""
+"""Perception into belief: detections (given, detected or oracle) merged with the memory.
+
+The memory holds two kinds of entries: the objects the agent believes in (merged below), and
+the fixtures it has seen (entries of a furniture type whose `object_id` is the layout's id of
+that fixture: `request_checks` refuses any other id). A fixture once seen stays known for the
+episode; with the request's `belief` "perceived" the rollouts block on the walls and those.
+"""
 
 from __future__ import annotations
 
@@ -7,24 +13,30 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from services.common.schemas.base import AgentPose, BelievedObject, Detection
+from services.common.categories import FIXTURE_TYPES
+from services.common.schemas.base import AgentPose, BelievedObject, Detection, Vec3
 from services.common.schemas.plan import PlanRequest
 from services.common.schemas.rollout import Belief
 from services.policies.goal import choose_goal
-from services.sim.physics import angle_diff_deg
-from services.sim.scene import CAMERA_HEIGHT_M
+from services.sim.physics import angle_diff_deg, circle_box_gap
+from services.sim.scene import CAMERA_HEIGHT_M, SceneLayout
 
 MERGE_RADIUS_M = 0.5
 NEGATIVE_EVIDENCE = 0.3
 FORGET_BELOW = 0.15
 VIEW_MARGIN_DEG = 5.0  # only objects well inside the view count as 'should have been seen'
 MAX_BELIEVED = 256
+# A detection of a furniture type is a sighting of the layout's fixture of that type whose
+# footprint is nearest, if it is at most this far from the footprint.
+FIXTURE_MATCH_RADIUS_M = 0.5
+_FIXTURES = frozenset(FIXTURE_TYPES)
 
 
 def detections_to_objects(detections: Sequence[Detection]) -> list[BelievedObject]:
+    """The detections of movable objects (furniture: `fixture_sightings`) as beliefs."""
     out = []
     for d in detections:
-        if d.position is None:
+        if d.position is None or d.object_type in _FIXTURES:
             continue  # a 2-D box without depth cannot be placed in the world
         oid = d.object_id or (f"{d.object_type}|det|{d.position.x:+06.2f}|{d.position.z:+06.2f}")
         out.append(
@@ -92,13 +104,55 @@ def merge(
     return merged[:MAX_BELIEVED]
 
 
-def build_belief(request: PlanRequest, objects: list[BelievedObject]) -> Belief:
+def fixture_sightings(layout: SceneLayout, detections: Sequence[Detection]) -> set[str]:
+    """The fixtures that detections of furniture types saw (FIXTURE_MATCH_RADIUS_M)."""
+    seen: set[str] = set()
+    for d in detections:
+        if d.position is None or d.object_type not in _FIXTURES:
+            continue
+        same = [b for b in layout.fixtures if b.object_type == d.object_type]
+        if not same:
+            continue
+        fp = np.array([[b.xmin, b.zmin, b.xmax, b.zmax] for b in same], dtype=np.float64)
+        gap = circle_box_gap(np.array([[d.position.x, d.position.z]]), fp)[0]
+        i = int(np.argmin(gap))
+        if gap[i] <= FIXTURE_MATCH_RADIUS_M:
+            seen.add(same[i].object_id)
+    return seen
+
+
+def split_memory(memory: Sequence[BelievedObject]) -> tuple[list[BelievedObject], set[str]]:
+    """The remembered objects, and the ids of the remembered fixtures (checked already)."""
+    objects = [m for m in memory if m.object_type not in _FIXTURES]
+    return objects, {m.object_id for m in memory if m.object_type in _FIXTURES}
+
+
+def fixture_entries(layout: SceneLayout, known: set[str] | frozenset[str]) -> list[BelievedObject]:
+    """The known fixtures as belief entries (layout order): the client sends them back."""
+    return [
+        BelievedObject(
+            object_id=b.object_id,
+            object_type=b.object_type,
+            position=Vec3(x=b.center[0], y=b.center[1], z=b.center[2]),
+        )
+        for b in layout.fixtures
+        if b.object_id in known
+    ]
+
+
+def build_belief(
+    request: PlanRequest, objects: list[BelievedObject], fixtures: set[str] | None = None
+) -> Belief:
+    """The wire belief; `fixtures` the known ones, used when the request's belief is
+    'perceived' (with 'full' the rollouts use the whole layout)."""
     best = choose_goal(objects, request.goal.object_type, request.state)
     goal_id = best.object_id if best is not None else None
+    known = None if request.belief == "full" else sorted(fixtures or ())
     return Belief(
         scene=request.scene,
         agent=request.state,
         objects=objects,
         goal=request.goal,
         goal_object_id=goal_id,
+        known_fixtures=known,
     )

@@ -18,7 +18,15 @@ from services.common.schemas.base import BelievedObject, Detection
 from services.common.schemas.inference import DetectRequest
 from services.common.schemas.plan import Method, PlanRequest, PlanResponse, Timing
 from services.common.schemas.rollout import Belief
-from services.planner.belief import build_belief, detections_to_objects, merge
+from services.planner.belief import (
+    MAX_BELIEVED,
+    build_belief,
+    detections_to_objects,
+    fixture_entries,
+    fixture_sightings,
+    merge,
+    split_memory,
+)
 from services.planner.deadline import PERCEIVE_SHARE, before
 from services.planner.errors import DeadlinePassed, PlanError
 from services.planner.executors.base import RolloutExecutor
@@ -74,7 +82,8 @@ class Planner:
         if self.overlap_perception and perception.remote:
             # The detector's round trip runs beside the proposer's: the proposer is told
             # what the agent remembers, the rollouts get this step's detections too.
-            believed = build_belief(request, list(request.memory))
+            remembered, fixtures = split_memory(request.memory)
+            believed = build_belief(request, remembered, fixtures)
             perceived: asyncio.Task[Belief] | None = asyncio.ensure_future(perception.belief())
         else:
             believed = await perception.belief()
@@ -106,7 +115,7 @@ class Planner:
         finally:
             if perceived is not None and not perceived.done():
                 perceived.cancel()
-        objects = list(final.objects)
+        objects = [*fixture_entries(layout, perception.fixtures), *final.objects]
         degraded = perception.degraded + degraded
         degraded += [d for d in ctx.proposer_degraded + decision.degraded if d not in degraded]
         chosen = decision.candidates[decision.chosen]
@@ -138,22 +147,28 @@ class Planner:
 
     async def _perceive(
         self, request: PlanRequest, arrived_ms: float, layout: SceneLayout
-    ) -> tuple[list[BelievedObject], list[str]]:
-        """This step's sightings: given, detected (remote or in-process), or the oracle's.
+    ) -> tuple[list[BelievedObject], set[str], list[str]]:
+        """This step's sightings: given, detected (remote or in-process), or the oracle's;
+        the objects, and the ids of the fixtures seen.
 
         A sensor can place things wrongly (depth errors, the oracle's noise): what it puts
         outside the room is dropped, so the belief the client sends back as `memory` always
         passes the request checks.
         """
-        seen, flags = await self._sightings(request, arrived_ms)
-        return [o for o in seen if in_scene(layout, o.position)], flags
+        dets, flags = await self._sightings(request, arrived_ms)
+        if dets is None:
+            seen, fixtures = self._oracle(request, layout)
+        else:
+            seen, fixtures = detections_to_objects(dets), fixture_sightings(layout, dets)
+        return [o for o in seen if in_scene(layout, o.position)], fixtures, flags
 
     async def _sightings(
         self, request: PlanRequest, arrived_ms: float
-    ) -> tuple[list[BelievedObject], list[str]]:
+    ) -> tuple[list[Detection] | None, list[str]]:
+        """The detections given or detected; None: the oracle's (with why, if a fallback)."""
         obs = request.observation
         if obs.detections is not None:
-            return detections_to_objects(obs.detections), []
+            return list(obs.detections), []
         if obs.image_b64 is not None and self.detector is not None:
             due = arrived_ms + PERCEIVE_SHARE * request.deadline_ms
             try:
@@ -168,18 +183,20 @@ class Planner:
                     )
                 )
                 resp = await (detect if self.detector.local else before(detect, due, "detector"))
-                return detections_to_objects(resp.detections), []
+                return list(resp.detections), []
             except BackendUnavailable:
-                return self._oracle(request), ["detector_fallback"]
-        return self._oracle(request), []
+                return None, ["detector_fallback"]
+        return None, []
 
-    def _oracle(self, request: PlanRequest) -> list[BelievedObject]:
+    def _oracle(
+        self, request: PlanRequest, layout: SceneLayout
+    ) -> tuple[list[BelievedObject], set[str]]:
         assert self.oracle is not None
         scene = load_scene(request.scene.name, request.scene.placement_seed)
-        dets: list[Detection] = self.oracle.observe(
-            scene, request.state, request.seed, request.observation.fov_deg
-        )
-        return detections_to_objects(dets)
+        fov = request.observation.fov_deg
+        dets: list[Detection] = self.oracle.observe(scene, request.state, request.seed, fov)
+        fixtures = self.oracle.observe_fixtures(layout, request.state, request.seed, fov)
+        return detections_to_objects(dets), set(fixtures)
 
 
 class _Perception:
@@ -199,14 +216,17 @@ class _Perception:
         )
         self.degraded: list[str] = []
         self.ms = 0.0
+        self.remembered, self.fixtures = split_memory(request.memory)
 
     async def belief(self) -> Belief:
         t0 = time.perf_counter()
         r = self.request
-        seen, self.degraded = await self.planner._perceive(r, self.arrived, self.layout)
-        objects = merge(r.memory, seen, r.state, r.observation.fov_deg)
+        seen, fixtures, self.degraded = await self.planner._perceive(r, self.arrived, self.layout)
+        self.fixtures = self.fixtures | fixtures
+        room = MAX_BELIEVED - len(self.fixtures)  # the response's belief is the next memory
+        objects = merge(self.remembered, seen, r.state, r.observation.fov_deg)[:room]
         self.ms = (time.perf_counter() - t0) * 1000
-        return build_belief(r, objects)
+        return build_belief(r, objects, self.fixtures)
 
 
 def embedded_planner(executor: RolloutExecutor) -> Planner:

@@ -1,5 +1,9 @@
 """What the schema cannot check: that a request's places lie in the scene it names.
 
+A memory entry of a furniture type claims a fixture the agent has seen: its id must be one of
+the scene's fixtures of that type (422 otherwise), so a client cannot add obstacles the layout
+does not have; where it puts that fixture is ignored (the layout's box is used).
+
 The schema bounds every coordinate (±1000 m) but not by the scene: a believed goal or an
 agent hundreds of metres outside the room would be simulated in empty space and answered
 with nonsense. Positions must lie within SCENE_MARGIN_M of the scene's floor rectangle (a
@@ -10,6 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from services.common.categories import FIXTURE_TYPES
 from services.common.schemas.base import Vec3
 from services.common.schemas.plan import PlanRequest
 from services.planner.errors import PlanError
@@ -27,8 +32,15 @@ def check_request(request: PlanRequest) -> SceneLayout:
         raise PlanError("scene.name", f"unknown scene; valid: {scene_ranges(ALL_SCENES)}")
     layout = load_layout(name)
     _inside(layout, request.state.position, "state.position")
+    fixtures = {b.object_id: b.object_type for b in layout.fixtures}
     for i, m in enumerate(request.memory):
         _inside(layout, m.position, f"memory.{i}.position")
+        if m.object_type in FIXTURE_TYPES and fixtures.get(m.object_id) != m.object_type:
+            raise PlanError(
+                f"memory.{i}.object_id",
+                f"a {m.object_type} entry must name one of scene {name}'s {m.object_type} "
+                "fixtures: send back the `belief` of the previous response unchanged",
+            )
     for i, d in enumerate(request.observation.detections or ()):
         if d.position is not None:
             _inside(layout, d.position, f"observation.detections.{i}.position")

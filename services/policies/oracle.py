@@ -11,6 +11,11 @@ Noise model (documented in docs/planner.md, applied per visible object and per f
 - a false positive with probability 0.05 per frame: a random category at a random point in
   the view cone, 0.5 to 1.5 m away, with a score drawn from U(0.5, 0.8).
 The agent's held object is never reported.
+
+Fixtures (`observe_fixtures`: the furniture of the layout, for the planner's map) are seen by
+AI2-THOR's rule for large boxes (`services.sim.fixture_visibility`) up to the same range, and
+each visible one is missed with the same probability, d the distance to its footprint; the
+draws come from their own stream of the step's seed.
 """
 
 from __future__ import annotations
@@ -22,10 +27,14 @@ import numpy as np
 from services.common.categories import OBJECT_TYPES
 from services.common.schemas.base import AgentPose, Detection, Vec3
 from services.sim.dynamics import BatchState, Statics, visible_mask
-from services.sim.scene import Scene
+from services.sim.fixture_visibility import boxes_visible
+from services.sim.physics import circle_box_gap
+from services.sim.scene import Scene, SceneLayout
 
 FALSE_POSITIVE_RATE: Final = 0.05
 DETECTION_RANGE_M: Final = 6.0
+_OBJECT_STREAM: Final = 23
+_FIXTURE_STREAM: Final = 29
 
 
 def miss_probability(distance_m: np.ndarray) -> np.ndarray:
@@ -52,7 +61,7 @@ class OracleDetector:
             obj,
         )
         vis = visible_mask(statics, state)[0]
-        rng = np.random.default_rng(np.random.SeedSequence([int(seed), 23]))
+        rng = np.random.default_rng(np.random.SeedSequence([int(seed), _OBJECT_STREAM]))
         out: list[Detection] = []
         for i, o in enumerate(scene.objects):
             u_miss, nx, nz = rng.random(), rng.normal(), rng.normal()
@@ -94,3 +103,26 @@ class OracleDetector:
                 )
             )
         return out
+
+    def observe_fixtures(
+        self, layout: SceneLayout, pose: AgentPose, seed: int, fov_deg: float = 90.0
+    ) -> list[str]:
+        """The ids of the layout's fixtures seen from this pose, in layout order."""
+        fixtures = layout.fixtures
+        if not fixtures:
+            return []
+        statics = Statics.from_scene(
+            Scene(layout, 0), visibility_distance=DETECTION_RANGE_M, vfov_deg=fov_deg
+        )
+        index = {b.object_id: i for i, b in enumerate(layout.boxes)}
+        rows = [index[b.object_id] for b in fixtures]
+        agent = np.array([pose.position.x, pose.position.z], dtype=np.float64)
+        vis = boxes_visible(
+            statics, layout.boxes, agent, float(pose.rotation) % 360.0, float(pose.horizon), rows
+        )
+        rng = np.random.default_rng(np.random.SeedSequence([int(seed), _FIXTURE_STREAM]))
+        u_miss = rng.random(len(fixtures))  # one draw per fixture, seen or not
+        if self.noise:
+            gap = circle_box_gap(agent[None, :], statics.occluders[rows])[0]
+            vis &= u_miss >= miss_probability(gap)
+        return [b.object_id for b, v in zip(fixtures, vis, strict=True) if v]

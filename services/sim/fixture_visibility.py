@@ -14,15 +14,36 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from services.sim.dynamics import Statics
 from services.sim.physics import angle_diff_deg, bearing_deg, circle_box_gap, segment_hits_boxes
+from services.sim.scene import Box
 from services.sim.world import World
 
 
 def fixtures_visible(world: World, indices: Sequence[int]) -> NDArray[np.bool_]:
     """(N,) whether the agent sees each box `scene.layout.boxes[i]`, i in `indices`."""
-    st = world.statics
+    st = world.state
+    return boxes_visible(
+        world.statics,
+        world.scene.layout.boxes,
+        st.xz[0],
+        float(st.heading[0]),
+        float(st.horizon[0]),
+        indices,
+    )
+
+
+def boxes_visible(
+    st: Statics,
+    boxes: Sequence[Box],
+    agent: NDArray[np.float64],
+    heading_deg: float,
+    horizon_deg: float,
+    indices: Sequence[int],
+) -> NDArray[np.bool_]:
+    """(N,) whether an agent at `agent` (x, z) with this heading and camera pitch sees each
+    box `boxes[i]`, i in `indices`; `st` is built from the layout of `boxes`."""
     out = np.zeros(len(indices), dtype=bool)
-    agent = world.state.xz[0]
     every = np.asarray(indices, dtype=np.int64)
     gap = circle_box_gap(agent[None, :], st.occluders)[0]  # to every box's footprint
     # Only boxes within reach can be visible: usually a handful, so test those alone.
@@ -30,7 +51,6 @@ def fixtures_visible(world: World, indices: Sequence[int]) -> NDArray[np.bool_]:
     if not near.any():
         return out
     idx = every[near]
-    boxes = world.scene.layout.boxes
     fp = st.occluders[idx]  # (N, 4) xmin, zmin, xmax, zmax
     ylo = np.array([boxes[i].ymin for i in idx])
     yhi = st.occluder_top[idx]
@@ -40,13 +60,13 @@ def fixtures_visible(world: World, indices: Sequence[int]) -> NDArray[np.bool_]:
     pts = np.concatenate([nearest[:, None], centre[:, None], corners], axis=1)  # (N, 6, 2)
     delta = pts - agent
     dist = np.hypot(delta[..., 0], delta[..., 1])
-    horizon = float(world.state.horizon[0])
+    horizon = horizon_deg
     cam = st.camera_height
     # The height on the box closest to where the line of sight passes at that distance.
     sight = cam - dist * np.tan(np.deg2rad(np.clip(horizon, -89.0, 89.0)))
     h = np.clip(sight, ylo[:, None], yhi[:, None])
     pitch = np.rad2deg(np.arctan2(cam - h, np.maximum(dist, 1e-6)))
-    yaw = np.abs(angle_diff_deg(bearing_deg(agent, pts), world.state.heading[:1]))
+    yaw = np.abs(angle_diff_deg(bearing_deg(agent, pts), np.array([heading_deg])))
     in_view = (yaw <= st.hfov_deg / 2) & (np.abs(pitch - horizon) <= st.vfov_deg / 2)
     box_of, sample = np.nonzero(in_view)
     if box_of.size == 0:

@@ -23,6 +23,7 @@ CAMERA_HEIGHT_M: Final = AGENT_Y_M + 0.675  # ai2thor's default cameraY above th
 SEVERITY_HEAVY: Final = 1.0  # walls and heavy fixtures
 SEVERITY_FURNITURE: Final = 0.5
 SEVERITY_SOFT: Final = 0.2  # small or soft objects
+WALL_TYPE: Final = "Wall"  # the floor plan: every other box is a fixture
 
 
 @dataclass(frozen=True, slots=True)
@@ -91,6 +92,23 @@ class SceneLayout:
     @cached_property
     def blocking_severity(self) -> NDArray[np.float64]:
         return np.array([b.severity for b in self.blocking], dtype=np.float64)
+
+    @cached_property
+    def fixtures(self) -> tuple[Box, ...]:
+        """Every box but the walls: the furniture an agent learns of only by seeing it."""
+        return tuple(b for b in self.boxes if b.object_type != WALL_TYPE)
+
+    @cached_property
+    def fixture_ids(self) -> frozenset[str]:
+        return frozenset(b.object_id for b in self.fixtures)
+
+    def known(self, fixture_ids: frozenset[str] | set[str]) -> SceneLayout:
+        """The layout as an agent that knows the floor plan and these fixtures maps it:
+        the walls and the named fixtures, in the layout's order (other ids are ignored)."""
+        boxes = tuple(
+            b for b in self.boxes if b.object_type == WALL_TYPE or b.object_id in fixture_ids
+        )
+        return SceneLayout(self.name, self.room_type, self.bounds, self.ceiling_m, boxes)
 
     @cached_property
     def receptacles(self) -> tuple[Box, ...]:

@@ -1,14 +1,17 @@
 """Simulate candidates from a wire Belief: what every rollout executor and worker runs.
 
-The belief is the agent's state, the objects it believes in and the scene's static layout
-(regenerated from the scene name). Geodesic distance fields to the believed goal are cached
-per (scene, goal position), since consecutive steps of an episode share them.
+The belief is the agent's state, the objects it believes in and the static map it knows: the
+scene's layout regenerated from the scene name, either whole (`known_fixtures` None) or as the
+floor plan (the walls) plus the fixtures it names. Geodesic distance fields to the believed goal
+are cached per (scene, known fixtures, goal position), since consecutive steps of an episode
+share them.
 """
 
 from __future__ import annotations
 
 from collections import OrderedDict
 from collections.abc import Sequence
+from functools import lru_cache
 from typing import Final
 
 import numpy as np
@@ -31,6 +34,7 @@ from services.sim.scene import PlacedObject, Scene, SceneLayout
 from services.sim.scenes import load_layout
 
 BELIEVED_OBJECT_SIZE: Final = (0.12, 0.12, 0.12)
+_FieldKey = tuple[str, tuple[str, ...] | None, float, float]
 
 
 def prewarm(names: Sequence[str] | None = None) -> None:
@@ -41,6 +45,22 @@ def prewarm(names: Sequence[str] | None = None) -> None:
     for name in names if names is not None else ALL_SCENES:
         grid = free_space_grid(load_layout(name))
         _ = grid._graph, grid._node_index
+
+
+def known_layout(belief: Belief) -> SceneLayout:
+    """The map the belief simulates in: the whole layout, or the walls and known fixtures."""
+    if belief.known_fixtures is None:
+        return load_layout(belief.scene.name)
+    return _known(belief.scene.name, tuple(sorted(set(belief.known_fixtures))))
+
+
+@lru_cache(maxsize=256)
+def _known(name: str, fixture_ids: tuple[str, ...]) -> SceneLayout:
+    return load_layout(name).known(frozenset(fixture_ids))
+
+
+def _map_key(belief: Belief) -> tuple[str, ...] | None:
+    return None if belief.known_fixtures is None else tuple(sorted(set(belief.known_fixtures)))
 
 
 def cells_of(xz: np.ndarray) -> list[tuple[int, int]]:
@@ -54,25 +74,36 @@ def cells_of(xz: np.ndarray) -> list[tuple[int, int]]:
 
 class RolloutSimulator:
     def __init__(self, max_fields: int = 256) -> None:
-        self._fields: OrderedDict[tuple[str, float, float], DistanceField] = OrderedDict()
+        self._fields: OrderedDict[_FieldKey, DistanceField] = OrderedDict()
         self._max_fields = max_fields
+        self.field_hits = 0
+        self.field_misses = 0
 
-    def field(self, layout: SceneLayout, goal_xz: tuple[float, float]) -> DistanceField:
-        """The distance field to the goal rounded to 1 cm (cached per process).
+    def field(
+        self,
+        layout: SceneLayout,
+        goal_xz: tuple[float, float],
+        known: tuple[str, ...] | None = None,
+    ) -> DistanceField:
+        """The distance field to the goal rounded to 1 cm on `layout` (cached per process).
 
-        Computing it for the rounded goal, not the first goal that rounds to the same key,
-        makes every answer a function of the request alone: with the exact goal, a process's
-        answer depended on which nearby goal it had met first (results differed between runs
-        that spread episodes over processes differently).
+        `layout` must be the one `known` names (`known_layout`): None the whole layout, else
+        the walls and those fixtures; the key holds the sorted ids themselves, so two maps
+        never share a field. Computing it for the rounded goal, not the first goal that
+        rounds to the same key, makes every answer a function of the request alone: with the
+        exact goal, a process's answer depended on which nearby goal it had met first
+        (results differed between runs that spread episodes over processes differently).
         """
-        key = (layout.name, round(goal_xz[0], 2), round(goal_xz[1], 2))
+        key = (layout.name, known, round(goal_xz[0], 2), round(goal_xz[1], 2))
         f = self._fields.get(key)
         if f is None:
-            f = geodesic_field(layout, np.array(key[1:], dtype=np.float64))
+            self.field_misses += 1
+            f = geodesic_field(layout, np.array(key[2:], dtype=np.float64))
             self._fields[key] = f
             if len(self._fields) > self._max_fields:
                 self._fields.popitem(last=False)
         else:
+            self.field_hits += 1
             self._fields.move_to_end(key)
         return f
 
@@ -83,8 +114,8 @@ class RolloutSimulator:
         goal = _goal_position(belief)
         if goal is None:
             return None
-        layout = load_layout(belief.scene.name)
-        field = self.field(layout, (goal[0], goal[2]))
+        layout = known_layout(belief)
+        field = self.field(layout, (goal[0], goal[2]), _map_key(belief))
         k = np.arange(poses.shape[0])
         ends = np.stack([poses[:, 0, :], poses[k, lengths, :]], axis=1)
         cost = actions_to_goal(
@@ -97,7 +128,7 @@ class RolloutSimulator:
         goal = _goal_position(belief)
         if goal is None:
             return None
-        field = self.field(load_layout(belief.scene.name), (goal[0], goal[2]))
+        field = self.field(known_layout(belief), (goal[0], goal[2]), _map_key(belief))
         d = field.at(xz)
         euclid = np.hypot(xz[..., 0] - goal[0], xz[..., 1] - goal[2])
         return np.where(np.isfinite(d), d, euclid)
@@ -105,7 +136,7 @@ class RolloutSimulator:
     def simulate(
         self, belief: Belief, candidates: Sequence[CandidateSpec], seed: int
     ) -> list[Trajectory]:
-        layout = load_layout(belief.scene.name)
+        layout = known_layout(belief)
         scene, goal_idx, held_idx = _scene_from_belief(layout, belief)
         statics = Statics.from_scene(scene)
         h = max(len(c.actions) for c in candidates)

@@ -12,7 +12,13 @@ from typing import Annotated
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, Strict
 
 from services.common.actions import Action
-from services.common.categories import CATEGORY_TO_TYPE, OBJECT_TYPES, object_type
+from services.common.categories import (
+    CATEGORY_TO_TYPE,
+    FIXTURE_TYPES,
+    OBJECT_TYPES,
+    believed_type,
+    object_type,
+)
 
 MAX_COORD_M = 1000.0
 Finite = Annotated[float, Strict(), Field(allow_inf_nan=False)]
@@ -29,6 +35,16 @@ ObjectType = Annotated[
     Field(
         description="an AI2-THOR objectType or the paper's category name ('teddy bear')",
         json_schema_extra={"enum": [*OBJECT_TYPES, *CATEGORY_TO_TYPE]},
+    ),
+]
+# What a belief or a detection may name: a goal category or a piece of furniture.
+BelievedType = Annotated[
+    str,
+    AfterValidator(believed_type),
+    Field(
+        description="an AI2-THOR objectType or the paper's category name; furniture too "
+        "('Sofa', 'CounterTop'): the fixtures the agent has seen",
+        json_schema_extra={"enum": [*OBJECT_TYPES, *CATEGORY_TO_TYPE, *FIXTURE_TYPES]},
     ),
 ]
 ObjectId = Annotated[
@@ -74,14 +90,17 @@ class Goal(WireModel):
 
 
 class BelievedObject(WireModel):
+    """An object the planner believes in, or (of a furniture type) a fixture it has seen:
+    then `object_id` is the layout's id of that fixture and `position` its centre."""
+
     object_id: ObjectId
-    object_type: ObjectType
+    object_type: BelievedType
     position: Vec3 = Field(description="must lie inside the scene (within 1 m of its floor)")
     confidence: Probability = Field(1.0, description="belief that it is there, 0..1")
 
 
 class Detection(WireModel):
-    object_type: ObjectType
+    object_type: BelievedType
     score: Probability = Field(description="detector confidence, 0..1")
     box: tuple[Finite, Finite, Finite, Finite] | None = Field(
         None, description="x1, y1, x2, y2 in pixels"

@@ -8,7 +8,7 @@ to `history`. `clients.agent.loop.run_episode` does exactly that.
 from __future__ import annotations
 
 from enum import StrEnum
-from typing import Annotated
+from typing import Annotated, Literal
 
 from pydantic import Field, model_validator
 
@@ -39,6 +39,10 @@ MAX_DEADLINE_MS = 20_000.0
 MIN_DEADLINE_MS = 50.0
 MAX_K = 64
 MAX_H = 20
+# What the rollouts know of the static scene (docs/planner.md, "Belief"): "perceived" the floor
+# plan (walls) and the furniture seen so far (a deployed agent's map); "full" the whole layout.
+BeliefMode = Literal["perceived", "full"]
+DEFAULT_BELIEF: BeliefMode = "perceived"
 
 
 class Method(StrEnum):
@@ -117,7 +121,15 @@ class PlanRequest(WireModel):
     memory: list[BelievedObject] = Field(
         default_factory=list,
         max_length=256,
-        description="the previous response's `belief`, sent back unchanged (empty at step 0)",
+        description="the previous response's `belief`, sent back unchanged (empty at step 0); "
+        "its furniture entries are the fixtures seen so far (ids of the scene's fixtures, 422 "
+        "otherwise)",
+    )
+    belief: BeliefMode = Field(
+        DEFAULT_BELIEF,
+        description="what the rollouts know of the static scene: 'perceived', the floor plan "
+        "(walls) and the furniture seen so far, as a deployed agent knows it; 'full', every "
+        "wall and piece of furniture of the layout (an oracle map)",
     )
     history: list[HistoryStep] = Field(
         default_factory=list,
@@ -213,7 +225,8 @@ class PlanResponse(WireModel):
     candidates: list[CandidateOut] = Field(description="all K proposals, scored where simulated")
     chosen: int = Field(description="index of the chosen candidate in `candidates`")
     belief: list[BelievedObject] = Field(
-        description="the objects believed now: send them back as `memory` at the next step"
+        description="the objects believed now and the fixtures seen so far (furniture types, "
+        "the layout's ids): send them back as `memory` at the next step"
     )
     timing: Timing
     degraded: list[Degraded] = Field(

@@ -26,7 +26,8 @@ class SceneRef(WireModel):
 class Belief(WireModel):
     """What the planner simulates from: the agent, the objects it believes in, the static map.
 
-    The static layout is not sent: every process regenerates it from the scene name.
+    The static layout is not sent: every process regenerates it from the scene name, and
+    keeps of it the walls and the fixtures named in `known_fixtures` (all of it when None).
     """
 
     scene: SceneRef
@@ -34,6 +35,12 @@ class Belief(WireModel):
     objects: list[BelievedObject] = Field(default_factory=list, max_length=256)
     goal: Goal
     goal_object_id: str | None = Field(None, description="the believed goal instance, if any")
+    known_fixtures: list[Annotated[str, Field(min_length=1, max_length=200)]] | None = Field(
+        None,
+        max_length=256,
+        description="the layout's fixture ids the agent has seen, sorted: the rollouts block "
+        "on the walls and these only; None: on the whole layout (belief 'full')",
+    )
 
 
 class CandidateSpec(WireModel):

@@ -86,3 +86,25 @@ async def test_past_deadline_queues_nothing(
 
 async def _workers(executor: RedisExecutor, n: int) -> bool:
     return bool((await executor.status())["workers"] == n)
+
+
+async def test_a_perceived_belief_round_trips_and_matches_local(
+    executor: RedisExecutor, spawn_worker: object, belief: Belief
+) -> None:
+    """The known fixtures reach the workers: the map they simulate in is the agent's."""
+    from services.sim.scenes import load_layout
+
+    spawn_worker()  # type: ignore[operator]
+    await wait_until(lambda: _workers(executor, 1), 15, "a live worker")
+    fixtures = sorted(load_layout(belief.scene.name).fixture_ids)
+    candidates = make_candidates(10, seed=5)
+    local = LocalExecutor(workers=0)
+    outcomes = []
+    for known in ([], fixtures[: len(fixtures) // 2], None):
+        b = Belief.model_validate({**belief.model_dump(), "known_fixtures": known})
+        result = await executor.run(b, candidates, 11, now_ms() + 5000)
+        expected = await local.run(b, candidates, 11, now_ms() + 5000)
+        assert result.missing == [] and result.trajectories == expected.trajectories
+        outcomes.append(expected.trajectories)
+    assert outcomes[0] != outcomes[2], "walls alone should simulate differently from the layout"
+    await local.aclose()

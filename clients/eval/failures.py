@@ -7,8 +7,10 @@ Rules, applied in this order (the first that matches wins):
 2. loop: some (0.25 m cell, heading) pose was occupied >= 4 times (`max_pose_visits >= 4`).
 3. perception error: the target type was never in the belief, or a believed target lay more than
    1 m from every real instance (`not target_believed or false_belief`).
-4. simulation mismatch: at least one step where the chosen candidate's rollout predicted no
-   collision but the executed MoveAhead collided (`sim_mismatches >= 1`).
+4. simulation mismatch: at least one step where the chosen candidate's rollout predicted its
+   first action (the one executed) free but the executed MoveAhead collided
+   (`sim_mismatches >= 1`): with belief "perceived", a collision with furniture the planner
+   had not seen is one (the runner counts those too, `unseen_fixture_collisions`).
 5. insufficient horizon: the agent never came within H moves (H * 0.25 m) of geodesic distance
    to the goal region (`min_geodesic_m > horizon_m`).
 6. heuristic limit: otherwise.

@@ -26,7 +26,7 @@ from clients.agent.client import PlannerClient
 from clients.agent.loop import MAX_STEPS, ClosedLoopAgent, Step
 from clients.eval.failures import classify
 from clients.eval.metrics import spl as spl_of
-from services.common.schemas.plan import PlanRequest, PlanResponse, Weights
+from services.common.schemas.plan import DEFAULT_BELIEF, PlanRequest, PlanResponse, Weights
 from services.sim.episodes import Episode, build_episodes, read_jsonl, write_jsonl
 from services.sim.paths import SUCCESS_RADIUS_M, geodesic_field
 from services.sim.scenes import load_layout
@@ -50,6 +50,7 @@ class MethodConfig:
     w_likelihood: float = _DEFAULT_WEIGHTS.likelihood
     w_exploration: float = _DEFAULT_WEIGHTS.exploration
     temperature: float | None = None
+    belief: str = DEFAULT_BELIEF  # what the rollouts know of the static scene (PlanRequest)
 
     @property
     def weights(self) -> Weights:
@@ -199,6 +200,7 @@ class _Diagnostics:
         self.believed_ever = False
         self.false_belief = False
         self.mismatches = 0
+        self.unseen_fixture_hits = 0
         self.degraded: set[str] = set()
 
     def __call__(self, step: Step) -> None:
@@ -214,16 +216,18 @@ class _Diagnostics:
                 )
                 if nearest > FALSE_BELIEF_M:
                     self.false_belief = True
-        predicted_collision = None
+        predicted_collision = None  # did the rollout predict that the action taken collides?
         if 0 <= resp.chosen < len(resp.candidates):
             outcome = resp.candidates[resp.chosen].outcome
             if outcome is not None:
-                predicted_collision = outcome.collisions > 0
+                predicted_collision = outcome.first_collision_step == 0
         agent = step.event.metadata["agent"]
         before, after = _xz(step.before), _xz(agent)
         self.path_len += math.hypot(after[0] - before[0], after[1] - before[1])
         if step.collided and predicted_collision is False:
             self.mismatches += 1
+        if step.collided and _unseen_fixture(step):
+            self.unseen_fixture_hits += 1
         self.failed_moves.append(step.collided)
         self.poses.append(
             (
@@ -263,6 +267,7 @@ def run_episode(
         episode_id=episode.episode_id,
         weights=config.weights,
         temperature=config.temperature,
+        extra={"belief": config.belief},
     )
     targets = [
         (float(o["position"]["x"]), float(o["position"]["z"]))
@@ -292,6 +297,7 @@ def run_episode(
         "target_believed": diag.believed_ever,
         "false_belief": diag.false_belief,
         "sim_mismatches": diag.mismatches,
+        "unseen_fixture_collisions": diag.unseen_fixture_hits,
         "degraded": sorted(diag.degraded),
     }
     n = max(run.steps, 1)
@@ -313,6 +319,14 @@ def run_episode(
         diagnostics=facts,
         split=episode.split,
     )
+
+
+def _unseen_fixture(step: Step) -> bool:
+    """The world's collision was with furniture not in the planner's map at that step."""
+    hit = step.event.metadata.get("collidedObjects") or []
+    known = {b.object_id for b in step.response.belief}
+    layout = load_layout(step.request.scene.name)
+    return any(h in layout.fixture_ids and h not in known for h in hit)
 
 
 def _counts(items: Sequence[Any]) -> dict[Any, int]:

@@ -75,6 +75,7 @@ def summarise(trajectory: Trajectory) -> TrajectorySummary:
         goal_distance_start_m=d[0] if d else -1.0,
         goal_distance_end_m=d[-1] if d else -1.0,
         final_pose=trajectory.poses[-1],
+        first_collision_step=min((c.step for c in trajectory.collisions), default=None),
     )
 
 

@@ -229,3 +229,46 @@ def test_the_report_says_when_results_are_missing(tmp_path: Path) -> None:
     assert "missing" not in render(_tiny(), full.results, eps, "val", [42])
     text = render(_tiny(), full.results[:-1], eps, "val", [42])
     assert f"1 of {len(full.results)} results are missing" in text
+
+
+def test_a_collision_with_unseen_furniture_is_a_simulation_mismatch() -> None:
+    """Perceived belief, a detector that sees nothing: the planner walks into the fixture it
+    does not know; the world blocks it, and the runner counts a mismatch with an unseen one."""
+    from clients.agent.loop import ClosedLoopAgent
+    from clients.eval.runner import InProcessPlanner, _Diagnostics
+    from services.sim.scenes import load_scene
+    from tests.sim.test_known_map import SCENE, _case
+
+    box, (x, z) = _case()
+    target = load_scene(SCENE, 0).objects[0]
+    lure = {  # the agent believes its goal lies straight ahead, beyond the fixture
+        "object_id": f"{target.object_type}|lure",
+        "object_type": target.object_type,
+        "position": {"x": x, "y": 0.5, "z": box.zmax + 0.6},
+    }
+    counts = {}
+    for mode in ("perceived", "full"):
+        agent = ClosedLoopAgent(
+            scene=SCENE,
+            placement_seed=0,
+            target_type=target.object_type,
+            target_id=target.object_id,
+            start={"x": x, "z": z, "rotation": 0.0, "horizon": 0.0},
+            method="counterfactual",
+            k=6,
+            h=4,
+            seed=1,
+            max_steps=4,
+            episode_id="unseen",
+            extra={"belief": mode, "observation": {"detections": []}},
+        )
+        agent.memory = [lure]
+        diag = _Diagnostics([(target.x, target.z)], lambda p: 0.0, 0.0)
+        planner = InProcessPlanner()
+        while not agent.done:
+            request = agent.request()
+            diag(agent.apply(request, planner.plan(request), 0.0))
+        counts[mode] = (agent.run.collisions, diag.mismatches, diag.unseen_fixture_hits)
+    hits, mismatches, unseen = counts["perceived"]
+    assert hits >= 1 and mismatches == hits and unseen == hits, counts
+    assert counts["full"][1] == 0, counts  # the full map predicts what the world does

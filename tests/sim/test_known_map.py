@@ -88,7 +88,7 @@ def test_knowing_every_fixture_is_the_full_layout() -> None:
     assert known_layout(_belief((0.0, 0.0), [])).boxes == tuple(
         b for b in layout.boxes if b.object_type == WALL_TYPE
     )
-    box, start = _case()
+    _, start = _case()
     cands = [
         CandidateSpec(index=i, actions=a)
         for i, a in enumerate([["MoveAhead"] * 5, ["RotateLeft", "MoveAhead", "MoveAhead"]])

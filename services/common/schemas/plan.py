@@ -184,6 +184,9 @@ class TrajectorySummary(WireModel):
     final_pose: tuple[float, float, float, float] = Field(
         description="(x m, z m, rotation deg, horizon deg) after the last action"
     )
+    first_collision_step: int | None = Field(
+        None, description="the first blocked action (0: the one to take now); null: none"
+    )
 
 
 class ScoreTerms(WireModel):

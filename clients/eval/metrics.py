@@ -81,3 +81,34 @@ def stage_breakdown(results: Sequence[Any]) -> dict[str, float]:
     if not results:
         return {k: float("nan") for k in keys}
     return {k: float(np.mean([_get(r, "stage_ms").get(k, 0.0) for r in results])) for k in keys}
+
+
+def mean_se(values: Iterable[float]) -> tuple[float, float]:
+    """Mean and standard error of the mean (std ddof=1 / sqrt(n)); SE is nan below two values."""
+    vals = np.asarray([v for v in values if not math.isnan(v)], dtype=float)
+    if vals.size == 0:
+        return float("nan"), float("nan")
+    se = float(np.std(vals, ddof=1) / math.sqrt(vals.size)) if vals.size > 1 else float("nan")
+    return float(np.mean(vals)), se
+
+
+def seed_se(results: Sequence[Any], metric: str) -> tuple[float, float]:
+    """(mean over the seeds' values, SE across seeds) of one method's metric."""
+    by_seed: dict[int, list[Any]] = {}
+    for r in results:
+        by_seed.setdefault(int(_get(r, "seed")), []).append(r)
+    return mean_se(per_seed_value(by_seed[s], metric) for s in sorted(by_seed))
+
+
+def sim_steps_per_plan(results: Sequence[Any]) -> float:
+    """Mean simulated actions per planning call over all of a method's steps (nan when no row
+    recorded it: results written before the field existed)."""
+    rows = [r for r in results if _get_or_none(r, "sim_steps_per_plan") is not None]
+    steps = sum(int(_get(r, "steps")) for r in rows)
+    if not rows or steps == 0:
+        return float("nan")
+    return sum(float(_get(r, "sim_steps_per_plan")) * int(_get(r, "steps")) for r in rows) / steps
+
+
+def _get_or_none(r: Any, name: str) -> Any:
+    return r.get(name) if isinstance(r, dict) else getattr(r, name, None)

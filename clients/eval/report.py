@@ -11,8 +11,10 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+from clients.eval.collisions import CAUSES, cause_counts, weighted_deltas
 from clients.eval.failures import CATEGORIES, breakdown
-from clients.eval.metrics import LABELS, aggregate, stage_breakdown
+from clients.eval.metrics import LABELS, aggregate, sim_steps_per_plan, stage_breakdown
+from clients.eval.noise import pairwise_lines, seed_noise_lines
 from clients.eval.plots import bar_chart, ksweep_plot
 from clients.eval.selection import rank_configs
 from clients.eval.stats import compare
@@ -74,13 +76,15 @@ def render(
         ]
     lines.append(
         f"{len(episodes)} {split} episodes x {len(seeds)} seed(s) ({', '.join(map(str, seeds))}); "
-        f"cells are mean(std across seeds) with the paper's number beside ours. "
+        f"cells are mean(std across seeds) with the paper's number beside ours (— where the "
+        f"paper has no such row); sim steps/plan is the mean number of simulated actions per "
+        f"planning call (the planner's rollouts x H; n/a for results recorded before it was). "
         f"The paper averages 150 test episodes x 3 seeds on AI2-THOR with LLaVA-13B; we run the "
         f"embedded simulator with the heuristic proposer and the oracle detector, so differences "
         f"from the paper are findings, not failures."
     )
     lines.append("")
-    head = ["Method", *[LABELS[m] for m in TABLE_METRICS], "ms/step"]
+    head = ["Method", *[LABELS[m] for m in TABLE_METRICS], "ms/step", "sim steps/plan"]
     lines.append("| " + " | ".join(head) + " |")
     lines.append("|" + "---|" * len(head))
     for c in suite.configs:
@@ -89,7 +93,10 @@ def render(
         a = aggs[c.name]
         paper = suite.paper.get(c.name, {})
         row = [c.name] + [cell(m, a[m], paper.get(m)) for m in TABLE_METRICS]
+        if suite.paper and c.name not in suite.paper:
+            row = [row[0], *(f"{x} (paper —)" for x in row[1:])]
         row.append(_num("{:.1f}", a["plan_ms"][0]))
+        row.append(_num("{:.1f}", sim_steps_per_plan(groups[c.name])))
         lines.append("| " + " | ".join(row) + " |")
     lines.append("")
     if suite.name == "grid":
@@ -110,6 +117,10 @@ def render(
                     f"({ours - pm:+.1f} points)."
                 )
         lines.append("")
+    names = [c.name for c in suite.configs]
+    lines += seed_noise_lines(names, groups)
+    lines += pairwise_lines(suite.pairs, groups)
+    lines += _collision_lines(suite, groups)
     # statistics
     tests = compare(groups, suite.reference) if ref is not None else []
     if tests:
@@ -196,6 +207,58 @@ def render(
         lines.append(f"- {k}: {v}")
     lines.append("")
     return "\n".join(lines)
+
+
+def _collision_lines(suite: Suite, groups: dict[str, list[dict[str, Any]]]) -> list[str]:
+    counted = {c.name: cause_counts(groups.get(c.name) or []) for c in suite.configs}
+    if not any(counted.values()):
+        return []  # results recorded before the causes were
+    lines = [
+        "## Why the agent collided (rules in clients/eval/collisions.py)",
+        "",
+        "Every real collision of the chosen action (a MoveAhead that failed in the world), by "
+        "what the planner knew: not predicted (its simulated first step was free), every "
+        "candidate collided (every simulated candidate's first step collided too), score "
+        "preferred it (a candidate with a free first step existed and scored lower), method "
+        "preferred it (such a candidate scored higher, but the method's rule chose: MCTS "
+        "acts on the most visited root action), "
+        "unsimulated (greedy, random: nothing was simulated), unverified (the replay did not "
+        "reproduce the planner's rollout).",
+        "",
+        "| Method | collisions | " + " | ".join(c.replace("_", " ") for c in CAUSES) + " |",
+        "|---|---|" + "---|" * len(CAUSES),
+    ]
+    for c in suite.configs:
+        counts = counted.get(c.name)
+        if counts:
+            total = sum(counts.values())
+            lines.append(
+                f"| {c.name} | {total} | " + " | ".join(str(counts[k]) for k in CAUSES) + " |"
+            )
+    rows = []
+    for c in suite.configs:
+        n, d, later = weighted_deltas(groups.get(c.name) or [], c.weights)
+        if n:
+            rows.append(
+                f"| {c.name} | {n} | {d['collision']:+.3f} | {d['goal_progress']:+.3f} | "
+                f"{d['likelihood']:+.3f} | {d['exploration']:+.3f} | {later} | "
+                f"{d['severity 1']:.0f} / {d['severity 0.5']:.0f} / {d['severity 0.2']:.0f} |"
+            )
+    if rows:
+        lines += [
+            "",
+            "When the score preferred a colliding candidate: the mean of each weighted term of "
+            "the chosen candidate minus that of the best candidate with a free first step (what "
+            "each term added to the chosen one's lead; the collision column is -w1 x the "
+            "difference, negative when the chosen one collided more), and in how many of them "
+            "the alternative collided later in its own rollout.",
+            "",
+            "| Method | score preferred | collision | goal progress | likelihood | exploration "
+            "| alternative collided later | first bump wall / furniture / small |",
+            "|---|---|---|---|---|---|---|---|",
+            *rows,
+        ]
+    return [*lines, ""]
 
 
 def _weight_selection(suite: Suite, aggs: dict[str, dict[str, tuple[float, float]]]) -> list[str]:

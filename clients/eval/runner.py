@@ -24,6 +24,7 @@ import numpy as np
 
 from clients.agent.client import PlannerClient
 from clients.agent.loop import MAX_STEPS, ClosedLoopAgent, Step
+from clients.eval.collisions import CollisionAudit
 from clients.eval.failures import classify
 from clients.eval.metrics import spl as spl_of
 from services.common.schemas.plan import PlanRequest, PlanResponse, Weights
@@ -81,6 +82,9 @@ class EpisodeResult:
     failure: str | None  # None for a success
     diagnostics: dict[str, Any] = field(default_factory=dict)
     split: str = ""
+    # Added later; rows written before them load with these defaults (None: not recorded).
+    sim_steps_per_plan: float | None = None  # simulated actions per planning call (rollouts x H)
+    collision_causes: dict[str, Any] | None = None  # clients/eval/collisions.py
 
     @property
     def key(self) -> tuple[str, str, int]:
@@ -280,9 +284,12 @@ def run_episode(
 
     shortest = geodesic((episode.start_x, episode.start_z))
     diag = _Diagnostics(targets, geodesic, shortest)
+    audit = CollisionAudit()
     while not agent.done:
         request = agent.request()
-        diag(agent.apply(request, planner.plan(request), 0.0))
+        step = agent.apply(request, planner.plan(request), 0.0)
+        diag(step)
+        audit(step)
     run = agent.run
     facts = {
         "failed_moves_last10": int(sum(diag.failed_moves[-10:])),
@@ -312,6 +319,8 @@ def run_episode(
         failure=None if run.success else classify(facts),
         diagnostics=facts,
         split=episode.split,
+        sim_steps_per_plan=audit.sim_steps_per_plan,
+        collision_causes=audit.summary(),
     )
 
 

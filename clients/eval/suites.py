@@ -34,6 +34,16 @@ PAPER_TABLE2: dict[str, dict[str, tuple[float, float]]] = {
     "Heuristic only": {"success": (64.7, 2.3), "collisions": (4.2, 0.3), "safe": (32.0, 2.4), "steps": (46.8, 3.4), "spl": (0.49, 0.04)},
 }  # fmt: skip
 
+# The comparisons the pairwise findings test (issue 14): the K step, equal compute, and the
+# gain over greedy decoding. MCTS(10) and Ours(K=50) are not in the paper: their paper cells
+# are empty.
+TABLE1_PAIRS = (
+    ("Ours(K=10)", "Ours(K=20)"),
+    ("Ours(K=10)", "MCTS(10)"),
+    ("Ours(K=50)", "MCTS(50)"),
+    ("Greedy CoT", "Ours(K=10)"),
+)
+
 PAPER_KSWEEP_SUCCESS = {1: 67.3, 5: 72.7, 10: 75.3, 20: 76.0, 30: 76.3}
 PAPER_TIME_S = {"Ours(K=10)": 3.32, "MCTS(50)": 3.1}
 
@@ -45,18 +55,21 @@ class Suite:
     reference: str  # the row every other row is t-tested against
     paper: dict[str, dict[str, tuple[float, float]]]
     default_split: str = "test"
+    pairs: tuple[tuple[str, str], ...] = ()  # row pairs the report's pairwise findings test
 
 
 def table1() -> Suite:
     rows = (
         GREEDY,
         MethodConfig("Random(K=10)", "random", k=10, h=5),
+        MethodConfig("MCTS(10)", "mcts", k=10, h=5),
         MethodConfig("MCTS(50)", "mcts", k=50, h=5),
         MethodConfig("Ours(K=5)", k=5),
         FULL,
         MethodConfig("Ours(K=20)", k=20),
+        MethodConfig("Ours(K=50)", k=50),
     )
-    return Suite("table1", rows, reference="Greedy CoT", paper=PAPER_TABLE1)
+    return Suite("table1", rows, reference="Greedy CoT", paper=PAPER_TABLE1, pairs=TABLE1_PAIRS)
 
 
 def table2() -> Suite:

@@ -197,7 +197,8 @@ def weighted_deltas(
         d
         for r in rows
         if r.get("collision_causes")
-        for d in r["collision_causes"]["score_preferred"]
+        for d in r["collision_causes"].get("details", [])
+        if d.get("cause") == "score_preferred"
     ]
     scale = {"collision": -w.collision, "goal_progress": w.goal,
              "likelihood": w.likelihood, "exploration": w.exploration}  # fmt: skip

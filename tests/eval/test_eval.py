@@ -87,7 +87,8 @@ def test_failure_rules() -> None:
 
 def test_suites() -> None:
     assert [c.name for c in get_suite("table1").configs] == [
-        "Greedy CoT", "Random(K=10)", "MCTS(50)", "Ours(K=5)", "Ours(K=10)", "Ours(K=20)"]  # fmt: skip
+        "Greedy CoT", "Random(K=10)", "MCTS(10)", "MCTS(50)", "Ours(K=5)", "Ours(K=10)",
+        "Ours(K=20)", "Ours(K=50)"]  # fmt: skip
     t2 = {c.name: c for c in get_suite("table2").configs}
     assert t2["No collision"].w_collision == 0 and t2["No goal"].w_goal == 0
     assert t2["No consistency"].w_likelihood == 0 and t2["No exploration"].w_exploration == 0

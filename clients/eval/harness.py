@@ -75,7 +75,8 @@ def _key(d: dict[str, Any]) -> tuple[str, str, int]:
 def _work(cfg: dict[str, Any], ep: dict[str, Any], seed: int, url: str | None) -> dict[str, Any]:
     from clients.eval.runner import get_planner
 
-    result = run_episode(MethodConfig(**cfg), Episode.from_dict(ep), seed, get_planner(url))
+    config = MethodConfig(**cfg)
+    result = run_episode(config, Episode.from_dict(ep), seed, get_planner(url, config.proposer))
     return result.to_dict()
 
 

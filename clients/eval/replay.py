@@ -97,8 +97,8 @@ def find_episode(episode_id: str, episodes_path: str | Path | None = None) -> Ep
 class _WatchedPlanner:
     """The embedded core with inline rollouts, watched by a hub."""
 
-    def __init__(self, hub: ViewerHub) -> None:
-        self._planner = embedded_planner(LocalExecutor(workers=0))
+    def __init__(self, hub: ViewerHub, proposer: str = "heuristic") -> None:
+        self._planner = embedded_planner(LocalExecutor(workers=0), proposer)
         self._planner.observer = hub
         self._loop = asyncio.new_event_loop()
 
@@ -125,7 +125,7 @@ def rerun(
     config = method_config(path, row["method"])
     episode = find_episode(row["episode_id"], episodes_path)
     hub = ViewerHub(ring=10_000)
-    planner = _WatchedPlanner(hub)
+    planner = _WatchedPlanner(hub, config.proposer)
     try:
         result = run_episode(config, episode, int(row["seed"]), planner)
     finally:

@@ -31,6 +31,7 @@ from services.sim.episodes import Episode, build_episodes, read_jsonl, write_jso
 from services.sim.paths import SUCCESS_RADIUS_M, geodesic_field
 from services.sim.scenes import load_layout
 
+LOOKING_FRAMES = (160, 120)  # (w, h): the frames a looking row's agent sends (docs/planner.md)
 FALSE_BELIEF_M = 1.0  # a believed target farther than this from every real instance is false
 
 _DEFAULT_WEIGHTS = Weights()
@@ -50,6 +51,13 @@ class MethodConfig:
     w_likelihood: float = _DEFAULT_WEIGHTS.likelihood
     w_exploration: float = _DEFAULT_WEIGHTS.exploration
     temperature: float | None = None
+    # The in-process planner's proposer (services/common/settings.py, EmbeddedProposer): a
+    # `looking` row's agent sends its camera frames (LOOKING_FRAMES) with every step.
+    proposer: str = "heuristic"
+
+    @property
+    def frames(self) -> tuple[int, int] | None:
+        return LOOKING_FRAMES if self.proposer == "looking" else None
 
     @property
     def weights(self) -> Weights:
@@ -151,29 +159,33 @@ class StepPlanner(Protocol):
 class InProcessPlanner:
     """The embedded planning core with inline rollouts (one per worker process)."""
 
-    def __init__(self) -> None:
+    def __init__(self, proposer: str = "heuristic") -> None:
         from services.planner.core import embedded_planner
         from services.planner.executors.local import LocalExecutor
 
-        self._planner = embedded_planner(LocalExecutor(workers=0))
+        self._planner = embedded_planner(LocalExecutor(workers=0), proposer)
 
     def plan(self, request: PlanRequest) -> PlanResponse:
         return asyncio.run(self._planner.plan(request))
 
 
-# One planner per worker process and URL, built on first use and kept for the episodes that
-# process runs (like the local executor's per-process simulator): building one per episode
-# would rebuild scene caches and HTTP connections every time.
-_PLANNERS: dict[str | None, StepPlanner] = {}
+# One planner per worker process, URL and proposer, built on first use and kept for the
+# episodes that process runs (like the local executor's per-process simulator): building one
+# per episode would rebuild scene caches and HTTP connections every time.
+_PLANNERS: dict[tuple[str | None, str], StepPlanner] = {}
 
 
-def get_planner(planner_url: str | None = None) -> StepPlanner:
-    """The in-process core, or a PlannerClient for a running planner service at planner_url."""
-    if planner_url not in _PLANNERS:
-        _PLANNERS[planner_url] = (
-            PlannerClient(planner_url, timeout_s=60.0) if planner_url else InProcessPlanner()
+def get_planner(planner_url: str | None = None, proposer: str = "heuristic") -> StepPlanner:
+    """The in-process core with that embedded proposer, or a PlannerClient for a running
+    planner service at planner_url (which uses its own proposer)."""
+    key = (planner_url, "" if planner_url else proposer)
+    if key not in _PLANNERS:
+        _PLANNERS[key] = (
+            PlannerClient(planner_url, timeout_s=60.0)
+            if planner_url
+            else InProcessPlanner(proposer)
         )
-    return _PLANNERS[planner_url]
+    return _PLANNERS[key]
 
 
 # --- one episode ---------------------------------------------------------------------------
@@ -243,7 +255,7 @@ def run_episode(
     max_steps: int = MAX_STEPS,
 ) -> EpisodeResult:
     if planner is None:
-        planner = get_planner(None)
+        planner = get_planner(None, config.proposer)
     agent = ClosedLoopAgent(
         scene=episode.scene,
         placement_seed=episode.placement_seed,
@@ -263,6 +275,7 @@ def run_episode(
         episode_id=episode.episode_id,
         weights=config.weights,
         temperature=config.temperature,
+        frames=config.frames,
     )
     targets = [
         (float(o["position"]["x"]), float(o["position"]["z"]))

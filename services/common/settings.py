@@ -18,10 +18,13 @@ DEFAULT_REDIS_PREFIX = "foresight"
 DEFAULT_REDIS_POOL = "sim"
 
 # The backend names, once: the registries, the CLI and the settings all read these.
-ProposerBackend = Literal["heuristic", "transformers", "vllm"]
+# The embedded proposers run in any process (services/policies/embedded.py builds them).
+EmbeddedProposer = Literal["heuristic", "looking"]
+ProposerBackend = Literal[EmbeddedProposer, "transformers", "vllm"]
 DetectorBackend = Literal["oracle", "detr"]
 PROPOSER_BACKENDS: tuple[str, ...] = get_args(ProposerBackend)
 DETECTOR_BACKENDS: tuple[str, ...] = get_args(DetectorBackend)
+EMBEDDED_PROPOSERS: tuple[str, ...] = get_args(EmbeddedProposer)
 
 
 class Settings(BaseSettings):
@@ -47,9 +50,10 @@ class Settings(BaseSettings):
     candidates_per_job: int = Field(1, ge=1, le=64)
     # The planner's sources (where it gets proposals and detections), not to be confused with
     # the inference service's `proposer_backend` / `detector_backend` (which model it runs).
-    proposer: Literal["heuristic", "http", "openai"] = Field(
+    proposer: Literal[EmbeddedProposer, "http", "openai"] = Field(
         "heuristic",
-        description="the planner's proposer: in process, the inference service, or OpenAI-style",
+        description="the planner's proposer: in process (heuristic, or looking: it reads the "
+        "frames), the inference service, or OpenAI-style",
     )
     detector: Literal["oracle", "http"] = Field(
         "oracle", description="the planner's detector: in process, or the inference service"

@@ -6,7 +6,12 @@ import logging
 from dataclasses import dataclass, field
 
 from services.common.contracts import Detector, Proposer
-from services.common.settings import DETECTOR_BACKENDS, PROPOSER_BACKENDS, Settings
+from services.common.settings import (
+    DETECTOR_BACKENDS,
+    EMBEDDED_PROPOSERS,
+    PROPOSER_BACKENDS,
+    Settings,
+)
 
 log = logging.getLogger(__name__)
 
@@ -39,10 +44,10 @@ def _require(path: str | None, what: str) -> str:
 
 
 def build_proposer(name: str, settings: Settings) -> Proposer:
-    if name == "heuristic":
-        from services.policies.heuristic import HeuristicProposer
+    if name in EMBEDDED_PROPOSERS:
+        from services.policies.embedded import embedded_proposer
 
-        return HeuristicProposer()
+        return embedded_proposer(name)
     if name == "transformers":
         from services.inference.backends.transformers_llava import TransformersLlavaProposer
 

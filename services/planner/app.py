@@ -22,13 +22,14 @@ from services.common.http.auth import OPEN_PATHS, BearerAuthMiddleware
 from services.common.http.body_limit import BodyLimitMiddleware
 from services.common.http.errors import install_error_handlers
 from services.common.schemas.plan import SERVICE_VERSION
-from services.common.settings import Settings
+from services.common.settings import EMBEDDED_PROPOSERS, Settings
 from services.planner.core import Planner
 from services.planner.deps import PlannerState
 from services.planner.executors.base import RolloutExecutor
 from services.planner.executors.factory import build_executor
 from services.planner.metrics import PlannerMetrics
 from services.planner.routes import router
+from services.policies.embedded import embedded_proposer
 from services.policies.heuristic import HeuristicProposer
 from services.sim.layouts import ALL_SCENES
 from services.sim.simulate import prewarm
@@ -48,7 +49,11 @@ Every error has one body shape, `ErrorBody`: `type` (a stable code), `detail` (a
 
 
 def build_planner(settings: Settings, executor: RolloutExecutor) -> Planner:
-    proposer: Proposer = HeuristicProposer()
+    proposer: Proposer = (
+        embedded_proposer(settings.proposer)
+        if settings.proposer in EMBEDDED_PROPOSERS
+        else HeuristicProposer()
+    )
     detector: Detector | None = None
     fallback: Proposer | None = None
     if settings.proposer == "http" or settings.detector == "http":

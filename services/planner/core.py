@@ -28,7 +28,7 @@ from services.planner.observer import PlanObserver
 from services.planner.request_checks import check_request, in_scene
 from services.planner.scoring import visited_cells
 from services.planner.warnings import agent_warnings
-from services.policies.heuristic import HeuristicProposer
+from services.policies.embedded import embedded_proposer
 from services.policies.oracle import OracleDetector
 from services.policies.streaming import streams
 from services.sim.scene import SceneLayout
@@ -209,6 +209,6 @@ class _Perception:
         return build_belief(r, objects)
 
 
-def embedded_planner(executor: RolloutExecutor) -> Planner:
-    """The embedded defaults: heuristic proposer, oracle detector."""
-    return Planner(proposer=HeuristicProposer(), executor=executor)
+def embedded_planner(executor: RolloutExecutor, proposer: str = "heuristic") -> Planner:
+    """The embedded defaults: an embedded proposer (heuristic, or looking), oracle detector."""
+    return Planner(proposer=embedded_proposer(proposer), executor=executor)

@@ -205,11 +205,13 @@ def imagine(
 
 
 def sample_sequences(
-    request: ProposeRequest,
+    request: ProposeRequest, policy: HeuristicPolicy | None = None
 ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
-    """(K, H) action indices and (K, H) per-action log-probabilities."""
+    """(K, H) action indices and (K, H) per-action log-probabilities under `policy`
+    (default: the heuristic's, for the request)."""
     k, h = request.k, request.h
-    policy = HeuristicPolicy(request)
+    if policy is None:
+        policy = HeuristicPolicy(request)
     s = request.state
     x = np.full(k, s.position.x)
     z = np.full(k, s.position.z)
@@ -232,14 +234,19 @@ def sample_sequences(
 
 class HeuristicProposer:
     name = "heuristic"
+    version = VERSION
     local = True
 
     async def propose(self, request: ProposeRequest) -> ProposeResponse:
         return self.propose_sync(request)
 
+    def policy(self, request: ProposeRequest) -> HeuristicPolicy:
+        """The policy the sequences are sampled from (subclasses read more of the request)."""
+        return HeuristicPolicy(request)
+
     def propose_sync(self, request: ProposeRequest) -> ProposeResponse:
         t0 = time.perf_counter()
-        actions, logps = sample_sequences(request)
+        actions, logps = sample_sequences(request, self.policy(request))
         seqs = []
         for row, lp in zip(actions, logps, strict=True):
             acts = [ACTIONS[int(i)] for i in row]
@@ -255,7 +262,7 @@ class HeuristicProposer:
         return ProposeResponse(
             sequences=seqs,
             backend=self.name,
-            model=VERSION,
+            model=self.version,
             prompt_version=None,
             elapsed_ms=(time.perf_counter() - t0) * 1000,
         )

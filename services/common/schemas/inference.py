@@ -33,6 +33,15 @@ class ProposeRequest(WireModel):
     image_b64: str | None = Field(
         None, max_length=MAX_IMAGE_B64_CHARS, description="the agent's RGB frame, PNG/JPEG base64"
     )
+    depth_b64: str | None = Field(
+        None,
+        max_length=MAX_IMAGE_B64_CHARS * 2,
+        description="planar depth in metres for the frame: base64 of a float32 .npy array, HxW "
+        "(the `looking` proposer reads it; the language models ignore it)",
+    )
+    fov_deg: Annotated[float, Field(gt=1.0, lt=179.0, allow_inf_nan=False, strict=True)] = Field(
+        90.0, description="the camera's vertical field of view, degrees"
+    )
     state: AgentPose
     goal: Goal
     objects: list[BelievedObject] = Field(

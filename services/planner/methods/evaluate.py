@@ -9,10 +9,12 @@ from dataclasses import dataclass
 
 from services.common.actions import Action
 from services.common.contracts import NoValidSamples
+from services.common.images import BadInput
 from services.common.schemas.inference import DEFAULT_TOP_P, ProposedSequence, ProposeRequest
 from services.common.schemas.plan import CandidateOut, Degraded
 from services.common.schemas.rollout import CandidateSpec
 from services.planner.deadline import SIMULATE_RESERVE_SHARE, before
+from services.planner.errors import PlanError
 from services.planner.executors.base import ExecutorResult
 from services.planner.methods.base import StepContext
 from services.planner.scoring import score_terms, summarise, total_score
@@ -31,6 +33,8 @@ def propose_request(ctx: StepContext, k: int, temperature: float, top_p: float) 
     r = ctx.request
     return ProposeRequest(
         image_b64=r.observation.image_b64,
+        depth_b64=r.observation.depth_b64,
+        fov_deg=r.observation.fov_deg,
         state=r.state,
         goal=r.goal,
         objects=ctx.belief.objects,
@@ -60,6 +64,8 @@ async def propose(
     except NoValidSamples as exc:  # the planner falls back; the count still goes out
         _note_dropped(ctx, exc.dropped)
         raise
+    except BadInput as exc:  # an in-process proposer that reads the frames could not
+        raise PlanError(f"observation.{exc.field or 'image_b64'}", str(exc)) from None
     _note_dropped(ctx, resp.dropped)
     if not resp.likelihood_available:
         _note(ctx, Degraded.LIKELIHOOD_UNAVAILABLE)

@@ -16,7 +16,7 @@ from services.inference.app import create_app as create_inference_app
 from services.inference.inprocess import running
 from services.planner.app import create_app as create_planner_app
 from services.policies.heuristic import HeuristicProposer
-from services.policies.looking import BadFrame, LookingProposer, read_frame
+from services.policies.looking import BadFrame, FrameReading, LookingProposer, read_frame
 from services.sim.controller import Controller
 
 SCENE = "FloorPlan201"
@@ -49,6 +49,12 @@ def frame_body(pose: dict[str, float], target: str, **overrides: Any) -> dict[st
     return body
 
 
+def reading(request: ProposeRequest) -> FrameReading:
+    view = read_frame(request)
+    assert view is not None
+    return view
+
+
 def firsts(proposer: HeuristicProposer, request: ProposeRequest) -> Counter[str]:
     return Counter(s.actions[0].value for s in proposer.propose_sync(request).sequences)
 
@@ -57,7 +63,7 @@ def test_it_turns_away_from_a_wall_the_heuristic_walks_into() -> None:
     c = Controller(scene=SCENE, width=160, height=120, agentPose=AT_WALL)
     assert c.step(action="MoveAhead").metadata["lastActionSuccess"] is False  # the wall is real
     req = ProposeRequest.model_validate(frame_body(AT_WALL, "Laptop"))
-    left, centre, right = read_frame(req).bands()  # type: ignore[union-attr]
+    left, centre, right = reading(req).bands()
     assert centre < 0.25 and left < 0.5 and right < 0.5  # clear metres: the wall, 0.4 m away
     assert firsts(HeuristicProposer(), req)["MoveAhead"] >= 5
     looking = firsts(LookingProposer(), req)
@@ -69,7 +75,7 @@ def test_it_moves_where_there_is_room() -> None:
     # The start of FloorPlan201 facing north: several metres of clear floor.
     pose = {**TEDDY_LEFT, "rotation": 0.0}
     req = ProposeRequest.model_validate(frame_body(pose, "Laptop"))
-    assert read_frame(req).bands()[1] > 2.0  # type: ignore[union-attr]
+    assert reading(req).bands()[1] > 2.0
     looking, heuristic = firsts(LookingProposer(), req), firsts(HeuristicProposer(), req)
     assert looking["MoveAhead"] > heuristic["MoveAhead"]
 
@@ -77,7 +83,7 @@ def test_it_moves_where_there_is_room() -> None:
 def test_it_turns_toward_the_target_it_sees_at_one_side() -> None:
     req = ProposeRequest.model_validate(frame_body(TEDDY_LEFT, "TeddyBear"))
     assert req.objects == []  # the heuristic does not know where it is
-    seen = read_frame(req).target  # type: ignore[union-attr]
+    seen = reading(req).target
     assert seen is not None and seen.side == "left" and seen.from_depth
     # Where the scene put it (3.29, -1.81): the median of its pixels' points is its near face.
     assert abs(seen.position[0] - 3.29) < 0.3 and abs(seen.position[2] + 1.81) < 0.3
@@ -90,7 +96,7 @@ def test_it_turns_toward_the_target_it_sees_at_one_side() -> None:
 def test_it_sees_the_target_without_depth_too() -> None:
     body = frame_body(TEDDY_LEFT, "TeddyBear")
     del body["depth_b64"]
-    seen = read_frame(ProposeRequest.model_validate(body)).target  # type: ignore[union-attr]
+    seen = reading(ProposeRequest.model_validate(body)).target
     assert seen is not None and seen.side == "left" and not seen.from_depth
 
 

@@ -15,16 +15,10 @@ one the hook (`CollisionAudit`, called on every `Step`) asks what the planner kn
 - `method_preferred`: as `score_preferred`, but the free candidate scored HIGHER: the method's
   own rule, not the score, chose (MCTS acts on the most visited root action).
 - `unsimulated`: the chosen candidate was never simulated (greedy, random): nothing predicted.
-- `unverified`: the replay below could not reproduce the planner's rollout (not expected).
+- `unverified`: kept for old result files (a replay could not reproduce the rollout).
 
-The response reports a rollout's summary (collision count, severity, final pose), not its
-steps, so first steps are read from a replay: the candidates are simulated again with the
-library simulator, from the request's pose and the response's belief, under the plan's seed.
-Each candidate draws noise from its own stream (rng_for(seed, index)) and the index a method
-simulated a sequence under is not in the response (MCTS numbers them per wave), so a sequence
-is tried under its first occurrence's index, then under every index, and the replay kept is
-the first whose summary matches the response's exactly. Only steps with a real collision are
-replayed, so the cost is small.
+Everything is read from the response: each simulated candidate's summary says at which step
+its rollout first collided and how hard (`first_collision_step`, `first_collision_severity`).
 """
 
 from __future__ import annotations
@@ -35,14 +29,10 @@ from typing import Any
 from clients.agent.loop import Step
 from services.common.schemas.plan import (
     CandidateOut,
-    PlanRequest,
     PlanResponse,
     ScoreTerms,
     Weights,
 )
-from services.common.schemas.rollout import CandidateSpec, Trajectory
-from services.planner.belief import build_belief
-from services.sim.simulate import RolloutSimulator
 
 CAUSES = (
     "not_predicted",
@@ -52,59 +42,10 @@ CAUSES = (
     "unsimulated",
     "unverified",
 )
-_POSE_TOL = 1e-6
 
 
-def _matches(traj: Trajectory, cand: CandidateOut) -> bool:
-    o = cand.outcome
-    if o is None:
-        return False
-    pose = traj.poses[-1]
-    return (
-        len(traj.collisions) == o.collisions
-        and abs(sum(c.severity for c in traj.collisions) - o.collision_severity) < _POSE_TOL
-        and all(abs(a - b) < _POSE_TOL for a, b in zip(pose, o.final_pose, strict=True))
-    )
-
-
-def replay(
-    sim: RolloutSimulator, request: PlanRequest, response: PlanResponse
-) -> list[Trajectory | None]:
-    """Every candidate's rollout as the planner simulated it (None: not simulated, or no
-    index reproduces the response's summary of it)."""
-    cands = response.candidates
-    belief = build_belief(request, list(response.belief))
-    first: dict[tuple[str, ...], int] = {}
-    for i, c in enumerate(cands):
-        first.setdefault(tuple(a.value for a in c.actions), i)
-    out: list[Trajectory | None] = [None] * len(cands)
-    todo = [i for i, c in enumerate(cands) if c.outcome is not None]
-    # first try: the index of the sequence's first occurrence (counterfactual's numbering)
-    guesses = [first[tuple(a.value for a in cands[i].actions)] for i in todo]
-    specs = [
-        CandidateSpec(index=g, actions=list(cands[i].actions))
-        for i, g in zip(todo, guesses, strict=True)
-    ]
-    for i, traj in zip(
-        todo, sim.simulate(belief, specs, request.seed) if specs else [], strict=True
-    ):
-        if _matches(traj, cands[i]):
-            out[i] = traj
-    # the rest under every index (MCTS numbers its sequences per wave of rollouts)
-    rest = [i for i in todo if out[i] is None]
-    if rest:
-        n = len(cands)
-        specs = [
-            CandidateSpec(index=j, actions=list(cands[i].actions)) for i in rest for j in range(n)
-        ]
-        trajs = sim.simulate(belief, specs, request.seed)
-        for r, i in enumerate(rest):
-            out[i] = next((t for t in trajs[r * n : (r + 1) * n] if _matches(t, cands[i])), None)
-    return out
-
-
-def _first_step_collided(traj: Trajectory) -> bool:
-    return any(c.step == 0 for c in traj.collisions)
+def _first_step_collided(c: CandidateOut) -> bool:
+    return c.outcome is not None and c.outcome.first_collision_step == 0
 
 
 def _terms(c: CandidateOut) -> dict[str, Any]:
@@ -112,32 +53,23 @@ def _terms(c: CandidateOut) -> dict[str, Any]:
     return {"actions": [a.value for a in c.actions], "score": c.score, **t.model_dump()}
 
 
-def classify_collision(
-    sim: RolloutSimulator, request: PlanRequest, response: PlanResponse
-) -> tuple[str, dict[str, Any] | None]:
+def classify_collision(response: PlanResponse) -> tuple[str, dict[str, Any] | None]:
     """The cause of a real collision of this step's chosen action, and for `score_preferred`
-    the chosen candidate's and the best free-first-step candidate's score terms."""
+    (or `method_preferred`) the chosen candidate's and the best free-first-step candidate's
+    score terms."""
     chosen = response.candidates[response.chosen]
     if not chosen.simulated or chosen.outcome is None:
         return "unsimulated", None
-    trajs = replay(sim, request, response)
-    mine = trajs[response.chosen]
-    if mine is None:
-        return "unverified", None
-    if not _first_step_collided(mine):
+    if not _first_step_collided(chosen):
         return "not_predicted", None
-    free = [
-        c
-        for c, t in zip(response.candidates, trajs, strict=True)
-        if t is not None and not _first_step_collided(t)
-    ]
+    free = [c for c in response.candidates if c.outcome is not None and not _first_step_collided(c)]
     if not free:
         return "every_candidate_collided", None
     best = max(free, key=lambda c: c.score if c.score is not None else float("-inf"))
     detail = {
         "chosen": _terms(chosen),
         "alternative": _terms(best),
-        "first_severity": next(c.severity for c in mine.collisions if c.step == 0),
+        "first_severity": chosen.outcome.first_collision_severity,
     }
     higher = (best.score or 0.0) > (chosen.score or 0.0)
     return ("method_preferred" if higher else "score_preferred"), detail
@@ -148,7 +80,6 @@ class CollisionAudit:
     actions each planning call cost (rollouts x H, as the planner reports its rollouts)."""
 
     def __init__(self) -> None:
-        self._sim: RolloutSimulator | None = None
         self.counts = dict.fromkeys(CAUSES, 0)
         self.preferred: list[dict[str, Any]] = []
         self.plans = 0
@@ -159,9 +90,7 @@ class CollisionAudit:
         self.sim_actions += step.response.rollouts * step.request.h
         if not step.collided:
             return
-        if self._sim is None:
-            self._sim = RolloutSimulator()
-        cause, detail = classify_collision(self._sim, step.request, step.response)
+        cause, detail = classify_collision(step.response)
         self.counts[cause] += 1
         if detail is not None:
             self.preferred.append({"step": step.index, "cause": cause, **detail})

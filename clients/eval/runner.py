@@ -53,6 +53,7 @@ class MethodConfig:
     w_exploration: float = _DEFAULT_WEIGHTS.exploration
     temperature: float | None = None
     belief: str = DEFAULT_BELIEF  # what the rollouts know of the static scene (PlanRequest)
+    avoid_first_collision: bool = True  # PlanRequest.avoid_first_collision
     # The in-process planner's proposer (services/common/settings.py, EmbeddedProposer): a
     # `looking` row's agent sends its camera frames (LOOKING_FRAMES) with every step.
     proposer: str = "heuristic"
@@ -283,7 +284,10 @@ def run_episode(
         episode_id=episode.episode_id,
         weights=config.weights,
         temperature=config.temperature,
-        extra={"belief": config.belief},
+        extra={
+            "belief": config.belief,
+            "avoid_first_collision": config.avoid_first_collision,
+        },
         frames=config.frames,
     )
     targets = [

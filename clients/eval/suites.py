@@ -34,14 +34,21 @@ PAPER_TABLE2: dict[str, dict[str, tuple[float, float]]] = {
     "Heuristic only": {"success": (64.7, 2.3), "collisions": (4.2, 0.3), "safe": (32.0, 2.4), "steps": (46.8, 3.4), "spl": (0.49, 0.04)},
 }  # fmt: skip
 
-# The comparisons the pairwise findings test (issue 14): the K step, equal compute, and the
-# gain over greedy decoding. MCTS(10) and Ours(K=50) are not in the paper: their paper cells
+# The comparisons the pairwise findings test: the K step, equal compute, the gain over greedy
+# decoding, and the proposer that looks against the one that does not. MCTS(10) and Ours(K=50) are not in the paper: their paper cells
 # are empty.
 TABLE1_PAIRS = (
     ("Ours(K=10)", "Ours(K=20)"),
     ("Ours(K=10)", "MCTS(10)"),
     ("Ours(K=50)", "MCTS(50)"),
     ("Greedy CoT", "Ours(K=10)"),
+    ("Greedy CoT", "Greedy CoT (looking)"),
+    ("Ours(K=10)", "Ours(K=10) (looking)"),
+)
+# The rows of Table 2 that are not the paper's, against the full method.
+TABLE2_PAIRS = (
+    ("Full (K=10)", "Score only"),
+    ("Full (K=10)", "Full map"),
 )
 
 PAPER_KSWEEP_SUCCESS = {1: 67.3, 5: 72.7, 10: 75.3, 20: 76.0, 30: 76.3}
@@ -68,6 +75,9 @@ def table1() -> Suite:
         FULL,
         MethodConfig("Ours(K=20)", k=20),
         MethodConfig("Ours(K=50)", k=50),
+        # The same rows with the proposer that reads the camera frames (docs/planner.md).
+        replace(GREEDY, name="Greedy CoT (looking)", proposer="looking"),
+        replace(FULL, name="Ours(K=10) (looking)", proposer="looking"),
     )
     return Suite("table1", rows, reference="Greedy CoT", paper=PAPER_TABLE1, pairs=TABLE1_PAIRS)
 
@@ -80,8 +90,12 @@ def table2() -> Suite:
         replace(FULL, name="No consistency", w_likelihood=0.0),
         replace(FULL, name="No exploration", w_exploration=0.0),
         MethodConfig("Heuristic only", "heuristic_only", k=10, h=5),
+        # Not in the paper: the rule that a predicted collision of the first action is never
+        # chosen over a free one, off; and the rollouts given the full map (an oracle).
+        replace(FULL, name="Score only", avoid_first_collision=False),
+        replace(FULL, name="Full map", belief="full"),
     )
-    return Suite("table2", rows, reference="Full (K=10)", paper=PAPER_TABLE2)
+    return Suite("table2", rows, reference="Full (K=10)", paper=PAPER_TABLE2, pairs=TABLE2_PAIRS)
 
 
 def ksweep() -> Suite:

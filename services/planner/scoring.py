@@ -69,13 +69,15 @@ def total_score(terms: ScoreTerms, w: Weights) -> float:
 
 def summarise(trajectory: Trajectory) -> TrajectorySummary:
     d = trajectory.goal_distance_m
+    first = min(trajectory.collisions, key=lambda c: c.step, default=None)
     return TrajectorySummary(
         collisions=len(trajectory.collisions),
         collision_severity=sum(c.severity for c in trajectory.collisions),
         goal_distance_start_m=d[0] if d else -1.0,
         goal_distance_end_m=d[-1] if d else -1.0,
         final_pose=trajectory.poses[-1],
-        first_collision_step=min((c.step for c in trajectory.collisions), default=None),
+        first_collision_step=first.step if first is not None else None,
+        first_collision_severity=first.severity if first is not None else None,
     )
 
 

@@ -88,8 +88,11 @@ def test_failure_rules() -> None:
 def test_suites() -> None:
     assert [c.name for c in get_suite("table1").configs] == [
         "Greedy CoT", "Random(K=10)", "MCTS(10)", "MCTS(50)", "Ours(K=5)", "Ours(K=10)",
-        "Ours(K=20)", "Ours(K=50)"]  # fmt: skip
+        "Ours(K=20)", "Ours(K=50)", "Greedy CoT (looking)", "Ours(K=10) (looking)"]  # fmt: skip
+    t1 = {c.name: c for c in get_suite("table1").configs}
+    assert t1["Ours(K=10) (looking)"].proposer == "looking" and t1["Ours(K=10)"].frames is None
     t2 = {c.name: c for c in get_suite("table2").configs}
+    assert not t2["Score only"].avoid_first_collision and t2["Full map"].belief == "full"
     assert t2["No collision"].w_collision == 0 and t2["No goal"].w_goal == 0
     assert t2["No consistency"].w_likelihood == 0 and t2["No exploration"].w_exploration == 0
     assert [c.k for c in get_suite("ksweep").configs] == [1, 5, 10, 20, 30]

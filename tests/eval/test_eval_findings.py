@@ -10,14 +10,13 @@ from typing import Any
 import pytest
 
 from clients.agent.loop import Step
-from clients.eval.collisions import CAUSES, CollisionAudit, classify_collision, replay
+from clients.eval.collisions import CAUSES, CollisionAudit, classify_collision
 from clients.eval.harness import read_results
 from clients.eval.metrics import mean_se, seed_se, sim_steps_per_plan
 from clients.eval.report import render
 from clients.eval.runner import EpisodeResult, MethodConfig, load_episodes, run_episode
 from clients.eval.stats import pairwise
 from clients.eval.suites import PAPER_TABLE1, get_suite
-from services.sim.simulate import RolloutSimulator
 
 OLD_RESULTS = Path(__file__).resolve().parents[2] / "docs" / "results" / "table1" / "results.jsonl"
 
@@ -99,6 +98,7 @@ def _collision_steps(config: MethodConfig, episodes: int, seed: int) -> list[Ste
             start={"x": ep.start_x, "z": ep.start_z, "rotation": ep.start_heading,
                    "horizon": ep.start_horizon},
             method=config.method, k=config.k, h=config.h, seed=seed, episode_id=ep.episode_id,
+            extra={"avoid_first_collision": config.avoid_first_collision},
         )  # fmt: skip
         while not agent.done:
             request = agent.request()
@@ -108,19 +108,15 @@ def _collision_steps(config: MethodConfig, episodes: int, seed: int) -> list[Ste
     return out
 
 
-def test_real_collisions_are_classified_by_their_definitions() -> None:
-    sim = RolloutSimulator()
-    steps = _collision_steps(MethodConfig("k5", k=5), episodes=4, seed=42)
+@pytest.mark.parametrize("avoid_first", [False, True])
+def test_real_collisions_are_classified_by_their_definitions(avoid_first: bool) -> None:
+    config = MethodConfig("k5", k=5, avoid_first_collision=avoid_first)
+    steps = _collision_steps(config, episodes=4, seed=42)
     seen: dict[str, int] = dict.fromkeys(CAUSES, 0)
     for step in steps:
-        req, resp = step.request, step.response
-        cause, detail = classify_collision(sim, req, resp)
+        resp = step.response
+        cause, detail = classify_collision(resp)
         seen[cause] += 1
-        trajs = replay(sim, req, resp)
-        # the replay reproduces every simulated candidate's summary
-        assert all(
-            t is not None for t, c in zip(trajs, resp.candidates, strict=True) if c.simulated
-        )
         chosen = resp.candidates[resp.chosen]
         assert chosen.outcome is not None
         if chosen.outcome.collisions == 0:
@@ -131,28 +127,27 @@ def test_real_collisions_are_classified_by_their_definitions() -> None:
             assert detail is not None
             assert detail["chosen"]["score"] >= detail["alternative"]["score"]
             assert detail["first_severity"] in (1.0, 0.5, 0.2)
-    assert seen["unverified"] == seen["unsimulated"] == 0
-    assert seen["every_candidate_collided"] > 0 and seen["score_preferred"] > 0
+    assert seen["unverified"] == seen["unsimulated"] == seen["method_preferred"] == 0
+    assert seen["every_candidate_collided"] > 0
+    # The planner's rule: a predicted collision of the first action is chosen only when every
+    # candidate's first action collides; with the score alone, it is often preferred.
+    assert (seen["score_preferred"] == 0) if avoid_first else (seen["score_preferred"] > 0)
 
 
 def test_one_candidate_facing_collisions_has_no_alternative() -> None:
     # K=1: a predicted collision of the only candidate is every candidate's
-    sim = RolloutSimulator()
-    causes = [classify_collision(sim, s.request, s.response)[0]
+    causes = [classify_collision(s.response)[0]
               for s in _collision_steps(MethodConfig("k1", k=1), episodes=3, seed=42)]  # fmt: skip
     assert causes and set(causes) <= {"every_candidate_collided", "not_predicted"}
     assert "every_candidate_collided" in causes
 
 
-def test_mcts_replays_under_its_wave_numbering_and_greedy_is_unsimulated() -> None:
-    sim = RolloutSimulator()
+def test_mcts_is_classified_and_greedy_is_unsimulated() -> None:
     steps = _collision_steps(MethodConfig("m", "mcts", k=10), episodes=2, seed=42)
     for s in steps:
-        assert classify_collision(sim, s.request, s.response)[0] != "unverified"
+        assert classify_collision(s.response)[0] != "unverified"
     greedy = _collision_steps(MethodConfig("g", "greedy", k=1), episodes=1, seed=42)
-    assert greedy and {classify_collision(sim, s.request, s.response)[0] for s in greedy} == {
-        "unsimulated"
-    }
+    assert greedy and {classify_collision(s.response)[0] for s in greedy} == {"unsimulated"}
 
 
 def test_episode_results_record_causes_and_simulated_actions(tmp_path: Path) -> None:

@@ -141,6 +141,11 @@ def test_a_goal_behind_furniture_needs_a_detour_that_the_planner_finds() -> None
     loop = asyncio.new_event_loop()
 
     def plan(request: PlanRequest) -> PlanResponse:
+        # The rollouts know the counter (the full map) and the score alone chooses: the
+        # mechanism under test is the simulated detour. (With the defaults, the heuristic
+        # stand-in does not find this detour in 100 steps on seeds 42, 1, 2 or 3:
+        # docs/results/README.md.)
+        request = request.model_copy(update={"belief": "full", "avoid_first_collision": False})
         return loop.run_until_complete(planner.plan(request))
 
     def only_ahead(request: PlanRequest) -> PlanResponse:

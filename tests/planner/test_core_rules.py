@@ -200,3 +200,33 @@ def test_facing_the_way_to_go_costs_fewer_actions_than_facing_away() -> None:
     close = actions_to_goal(field, np.array([[2.0, 3.6]]), np.array([0.0]), boxes)[0]
     at = actions_to_goal(field, np.array([[2.0, 4.0 - PLAN_RADIUS_M]]), np.array([0.0]), boxes)
     assert close > 0 and at[0] == 0.0
+
+
+def _candidate(score: float, first_collision: int | None) -> Any:
+    from services.common.schemas.plan import CandidateOut, TrajectorySummary
+
+    outcome = TrajectorySummary(
+        collisions=0 if first_collision is None else 1,
+        collision_severity=0.0 if first_collision is None else 0.5,
+        goal_distance_start_m=2.0,
+        goal_distance_end_m=1.5,
+        final_pose=(0.0, 0.0, 0.0, 0.0),
+        first_collision_step=first_collision,
+    )
+    return CandidateOut(
+        actions=["MoveAhead"], logprob=-1.0, score=score, outcome=outcome, simulated=True
+    )
+
+
+def test_a_first_action_predicted_to_collide_ranks_below_a_free_one() -> None:
+    from services.common.schemas.plan import Weights
+    from services.planner.methods.evaluate import best_index
+
+    bump_now, bump_later, free = _candidate(0.9, 0), _candidate(0.6, 3), _candidate(0.2, None)
+    # The best score bumps at once: a candidate whose first action is free wins, and among
+    # those the score decides (a later collision is only the score's business).
+    assert best_index([bump_now, free, bump_later], Weights()) == 2
+    # Without the collision term (the ablation), the score alone decides.
+    assert best_index([bump_now, free, bump_later], Weights(collision=0.0)) == 0
+    # When every first action collides, the score decides among them.
+    assert best_index([_candidate(0.1, 0), bump_now], Weights()) == 1

@@ -38,11 +38,14 @@ async def test_greedy_runs_no_rollout(counting: tuple[Planner, CountingExecutor]
     assert resp.action == resp.candidates[0].actions[0]
 
 
-async def test_mcts_runs_fifty_rollouts(counting: tuple[Planner, CountingExecutor]) -> None:
+async def test_mcts_runs_k_rollouts(counting: tuple[Planner, CountingExecutor]) -> None:
     planner, ex = counting
-    resp = await planner.plan(plan_request(method="mcts", H=5))
+    resp = await planner.plan(plan_request(method="mcts", K=50, H=5))
     assert resp.rollouts == 50
     assert sum(ex.calls) <= 50 and len(ex.calls) == 5  # five waves of ten
+    ex.calls.clear()
+    small = await planner.plan(plan_request(method="mcts", K=10, H=5))
+    assert small.rollouts == 10 and len(ex.calls) == 1  # the same budget as best-of-10
     assert all(len(c.actions) == 5 for c in resp.candidates)
     assert resp.action == resp.candidates[resp.chosen].actions[0]
 
@@ -65,7 +68,13 @@ async def test_counterfactual_picks_the_best_scored(
     resp = await planner.plan(plan_request(K=10))
     scores = [c.score for c in resp.candidates]
     assert all(s is not None for s in scores)
-    assert resp.score == max(s for s in scores if s is not None)
+    # The best score among the candidates whose first action is predicted free (if any).
+    free = [
+        c.score
+        for c in resp.candidates
+        if c.score is not None and c.outcome is not None and c.outcome.first_collision_step != 0
+    ]
+    assert resp.score == max(free or [s for s in scores if s is not None])
     assert resp.timing.total_ms >= resp.timing.simulate_ms
 
 

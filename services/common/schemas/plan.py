@@ -10,7 +10,7 @@ from __future__ import annotations
 from enum import StrEnum
 from typing import Annotated, Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, StrictBool, model_validator
 
 from services.common.actions import Action
 from services.common.schemas.base import (
@@ -138,12 +138,18 @@ class PlanRequest(WireModel):
     )
     method: Method = Field(Method.COUNTERFACTUAL, description="the planning method")
     k: Annotated[Int, Field(ge=1, le=MAX_K, alias="K")] = Field(
-        10, description="candidate sequences to propose (and simulate)"
+        10, description="candidate sequences to propose (and simulate); mcts: its rollouts"
     )
     h: Annotated[Int, Field(ge=1, le=MAX_H, alias="H")] = Field(
         5, description="actions per candidate (the simulation horizon)"
     )
     weights: Weights = Field(default_factory=Weights)
+    avoid_first_collision: StrictBool = Field(
+        True,
+        description="with w1 > 0, never choose a candidate whose first action (the one the "
+        "agent takes) is predicted to collide while another's first action is predicted free; "
+        "false: the score alone decides (counterfactual and heuristic_only)",
+    )
     temperature: (
         Annotated[float, Field(ge=0.0, le=2.0, allow_inf_nan=False, strict=True)] | None
     ) = Field(
@@ -186,6 +192,9 @@ class TrajectorySummary(WireModel):
     )
     first_collision_step: int | None = Field(
         None, description="the first blocked action (0: the one to take now); null: none"
+    )
+    first_collision_severity: float | None = Field(
+        None, description="that collision's severity (1.0 wall, 0.5 furniture, 0.2 small)"
     )
 
 

@@ -22,7 +22,9 @@ class Counterfactual:
         if ev.rollouts == 0:
             degraded.append("no_rollouts")
         return Decision(
-            chosen=best_index(ev.candidates),
+            chosen=best_index(
+                ev.candidates, ctx.request.weights, ctx.request.avoid_first_collision
+            ),
             candidates=ev.candidates,
             rollouts=ev.rollouts,
             degraded=degraded,

@@ -11,7 +11,7 @@ from services.common.actions import Action
 from services.common.contracts import NoValidSamples
 from services.common.images import BadInput
 from services.common.schemas.inference import DEFAULT_TOP_P, ProposedSequence, ProposeRequest
-from services.common.schemas.plan import CandidateOut, Degraded
+from services.common.schemas.plan import CandidateOut, Degraded, Weights
 from services.common.schemas.rollout import CandidateSpec
 from services.planner.deadline import SIMULATE_RESERVE_SHARE, before
 from services.planner.errors import PlanError
@@ -152,12 +152,26 @@ def score(
     )
 
 
-def best_index(candidates: Sequence[CandidateOut]) -> int:
-    """Highest score; ties broken by log-likelihood, then by order. Unsimulated ones rank last."""
+def best_index(
+    candidates: Sequence[CandidateOut], weights: Weights | None = None, avoid_first: bool = True
+) -> int:
+    """Highest score; ties broken by log-likelihood, then by order. Unsimulated ones rank last.
 
-    def key(i: int) -> tuple[int, float, float, int]:
+    With a collision weight (w1 > 0), a candidate whose FIRST action is predicted to collide
+    ranks below every candidate whose first action is predicted free. Only the first action is
+    executed; a collision later in a rollout is a consequence of actions that the next step
+    replans, but the first one's collision is what the agent is about to do. Folded into the
+    score's average, a certain collision now weighed the same as a hypothetical one at step H,
+    and goal progress or a cheaper later record outweighed it (docs/results/README.md).
+    """
+    safe_first = avoid_first and (weights is None or weights.collision > 0)
+
+    def key(i: int) -> tuple[int, int, float, float, int]:
         c = candidates[i]
         logprob = -math.inf if c.logprob is None else c.logprob
-        return (1 if c.score is not None else 0, c.score or 0.0, logprob, -i)
+        first_free = not (
+            safe_first and c.outcome is not None and c.outcome.first_collision_step == 0
+        )
+        return (1 if c.score is not None else 0, int(first_free), c.score or 0.0, logprob, -i)
 
     return max(range(len(candidates)), key=key)

@@ -37,7 +37,9 @@ class HeuristicOnly:
         ms = (time.perf_counter() - t0) * 1000
         ev = await simulate_and_score(ctx, seqs)
         return Decision(
-            chosen=best_index(ev.candidates),
+            chosen=best_index(
+                ev.candidates, ctx.request.weights, ctx.request.avoid_first_collision
+            ),
             candidates=ev.candidates,
             rollouts=ev.rollouts,
             degraded=ev.degraded,

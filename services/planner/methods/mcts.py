@@ -1,4 +1,5 @@
-"""MCTS baseline: 50 rollouts of horizon 5, UCB1 with C = 1.4, through the same executor.
+"""MCTS baseline: K rollouts (the request's `k`; 50 in the paper) of horizon H, UCB1 with
+C = 1.4, through the same executor.
 
 The tree is over action prefixes from the current state. Selection follows UCB1; the first
 untried action of a node is expanded; the rest of the horizon is filled by a uniform random
@@ -20,7 +21,6 @@ from services.common.schemas.inference import ProposedSequence
 from services.planner.methods.base import Decision, StepContext
 from services.planner.methods.evaluate import simulate_and_score
 
-ROLLOUTS = 50
 WAVE = 10
 UCB_C = 1.4
 VIRTUAL_LOSS = 1.0
@@ -51,8 +51,7 @@ def ucb1(parent: Node, child: Node, c: float = UCB_C) -> float:
 class MCTS:
     name = "mcts"
 
-    def __init__(self, rollouts: int = ROLLOUTS, wave: int = WAVE) -> None:
-        self.rollouts = rollouts
+    def __init__(self, wave: int = WAVE) -> None:
         self.wave = wave
 
     def _select(
@@ -104,8 +103,9 @@ class MCTS:
         rollouts, sim_ms, score_ms = 0, 0.0, 0.0
         degraded: list[str] = []
         done = 0
-        while done < self.rollouts:
-            n = min(self.wave, self.rollouts - done)
+        budget = r.k  # rollouts: the same simulator budget as best-of-K at that K
+        while done < budget:
+            n = min(self.wave, budget - done)
             picked = [self._select(root, actions, r.h, rng) for _ in range(n)]
             seqs = [s for s, _ in picked]
             props = [

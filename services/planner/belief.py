@@ -2,8 +2,9 @@
 
 The memory holds two kinds of entries: the objects the agent believes in (merged below), and
 the fixtures it has seen (entries of a furniture type whose `object_id` is the layout's id of
-that fixture: `request_checks` refuses any other id). A fixture once seen stays known for the
-episode; with the request's `belief` "perceived" the rollouts block on the walls and those.
+that fixture: `request_checks` refuses any other id). A fixture once seen, or run into (a
+failed MoveAhead in the history), stays known for the episode; with the request's `belief`
+"perceived" the rollouts block on the walls and those.
 """
 
 from __future__ import annotations
@@ -13,13 +14,15 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from services.common.actions import MOVE_STEP_M
 from services.common.categories import FIXTURE_TYPES
-from services.common.schemas.base import AgentPose, BelievedObject, Detection, Vec3
+from services.common.schemas.base import AgentPose, BelievedObject, Detection, HistoryStep, Vec3
 from services.common.schemas.plan import PlanRequest
 from services.common.schemas.rollout import Belief
+from services.policies.feedback import failed_moves
 from services.policies.goal import choose_goal
 from services.sim.physics import angle_diff_deg, circle_box_gap
-from services.sim.scene import CAMERA_HEIGHT_M, SceneLayout
+from services.sim.scene import AGENT_RADIUS_M, CAMERA_HEIGHT_M, SceneLayout
 
 MERGE_RADIUS_M = 0.5
 NEGATIVE_EVIDENCE = 0.3
@@ -119,6 +122,26 @@ def fixture_sightings(layout: SceneLayout, detections: Sequence[Detection]) -> s
         if gap[i] <= FIXTURE_MATCH_RADIUS_M:
             seen.add(same[i].object_id)
     return seen
+
+
+def bumped_fixtures(
+    layout: SceneLayout, history: Sequence[HistoryStep], state: AgentPose
+) -> set[str]:
+    """The fixtures the agent ran into: for each MoveAhead of the history that did not move it,
+    the fixture nearest the place the move would have put its centre, if that fixture's
+    footprint is within the agent's radius of it (a wall or a small object is not a fixture)."""
+    moves = failed_moves(history, state)
+    fixtures = layout.fixtures
+    if not moves or not fixtures:
+        return set()
+    m = np.array(moves, dtype=np.float64)
+    heading = np.deg2rad(m[:, 2])
+    ahead = m[:, :2] + MOVE_STEP_M * np.stack([np.sin(heading), np.cos(heading)], axis=1)
+    fp = np.array([[b.xmin, b.zmin, b.xmax, b.zmax] for b in fixtures], dtype=np.float64)
+    gap = circle_box_gap(ahead, fp)  # (moves, fixtures)
+    nearest = np.argmin(gap, axis=1)
+    hit = gap[np.arange(len(moves)), nearest] <= AGENT_RADIUS_M
+    return {fixtures[int(i)].object_id for i, h in zip(nearest, hit, strict=True) if h}
 
 
 def split_memory(memory: Sequence[BelievedObject]) -> tuple[list[BelievedObject], set[str]]:

@@ -21,6 +21,7 @@ from services.common.schemas.rollout import Belief
 from services.planner.belief import (
     MAX_BELIEVED,
     build_belief,
+    bumped_fixtures,
     detections_to_objects,
     fixture_entries,
     fixture_sightings,
@@ -82,8 +83,7 @@ class Planner:
         if self.overlap_perception and perception.remote:
             # The detector's round trip runs beside the proposer's: the proposer is told
             # what the agent remembers, the rollouts get this step's detections too.
-            remembered, fixtures = split_memory(request.memory)
-            believed = build_belief(request, remembered, fixtures)
+            believed = build_belief(request, perception.remembered, perception.fixtures)
             perceived: asyncio.Task[Belief] | None = asyncio.ensure_future(perception.belief())
         else:
             believed = await perception.belief()
@@ -216,7 +216,11 @@ class _Perception:
         )
         self.degraded: list[str] = []
         self.ms = 0.0
-        self.remembered, self.fixtures = split_memory(request.memory)
+        self.remembered, remembered_fixtures = split_memory(request.memory)
+        # What the agent ran into is known too, seen or not: a failed move is a touch.
+        self.fixtures = remembered_fixtures | bumped_fixtures(
+            layout, request.history, request.state
+        )
 
     async def belief(self) -> Belief:
         t0 = time.perf_counter()

@@ -29,6 +29,7 @@ from services.common.actions import (
     Action,
 )
 from services.common.schemas.inference import ProposedSequence, ProposeRequest, ProposeResponse
+from services.policies.feedback import failed_moves
 from services.policies.goal import choose_goal
 from services.policies.sampling import log_softmax, nucleus_probs, sample_rows
 from services.sim.physics import angle_diff_deg
@@ -74,14 +75,7 @@ class HeuristicPolicy:
         # History entries are (pose the action was taken from, action). A MoveAhead that left the
         # agent where it was reads, in the prompt, as "MoveAhead failed here": a model remembers
         # where and which way it bumped, and does not propose that move from there again.
-        after = [(h.position.x, h.position.z) for h in hist[1:]] + [(sx, sz)] if hist else []
-        bumps = [
-            (h.position.x, h.position.z, float(h.rotation))
-            for h, nxt in zip(hist, after, strict=True)
-            if h.action is Action.MOVE_AHEAD
-            and abs(h.position.x - nxt[0]) < 1e-6
-            and abs(h.position.z - nxt[1]) < 1e-6
-        ][-BUMP_MEMORY:]
+        bumps = failed_moves(hist, state)[-BUMP_MEMORY:]
         self.bumps = np.array(bumps, dtype=np.float64).reshape(-1, 3)
         self.bumped = (
             bool(bumps)

@@ -18,7 +18,9 @@ from clients.eval.runner import EpisodeResult, MethodConfig, load_episodes, run_
 from clients.eval.stats import pairwise
 from clients.eval.suites import PAPER_TABLE1, get_suite
 
-OLD_RESULTS = Path(__file__).resolve().parents[2] / "docs" / "results" / "table1" / "results.jsonl"
+OLD_RESULTS = (
+    Path(__file__).resolve().parents[2] / "docs" / "results" / "v1" / "table1" / "results.jsonl"
+)
 
 
 def _row(

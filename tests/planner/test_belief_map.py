@@ -125,3 +125,33 @@ def test_perceived_walks_into_unseen_furniture_until_it_is_in_memory() -> None:
     assert hits(blind) == 0 < hits(seen)
     assert [c.outcome for c in seen.candidates] == [c.outcome for c in full.candidates]
     assert _fixtures(seen) == {box.object_id} and _fixtures(blind) == set()
+
+
+def test_a_failed_move_makes_the_fixture_it_ran_into_known() -> None:
+    from services.common.schemas.base import AgentPose, HistoryStep
+    from services.planner.belief import bumped_fixtures
+
+    layout = load_layout("FloorPlan1")
+    def clear_in_front(b: Any) -> bool:  # no other fixture near the spot in front of b
+        x, z = (b.xmin + b.xmax) / 2, b.zmin - 0.3
+        return all(
+            o is b or max(o.xmin - x, 0, x - o.xmax) + max(o.zmin - z, 0, z - o.zmax) > 0.8
+            for o in layout.fixtures
+        )
+
+    box = next(b for b in layout.fixtures if b.xmax - b.xmin > 0.4 and clear_in_front(b))
+    # Stand 0.3 m in front of the fixture's -z face, facing it (+z): one step ahead is inside.
+    x, z = (box.xmin + box.xmax) / 2, box.zmin - 0.3
+    pose = {"position": {"x": x, "y": 0.9, "z": z}, "rotation": 0.0, "horizon": 0.0}
+    here = AgentPose.model_validate(pose)
+    step = {"position": pose["position"], "rotation": 0.0}
+    bump = HistoryStep.model_validate({**step, "action": "MoveAhead"})
+    assert bumped_fixtures(layout, [bump], here) == {box.object_id}
+    # The same move that did move the agent says nothing; nor does a turn that failed nothing.
+    moved = AgentPose.model_validate({**pose, "position": {"x": x, "y": 0.9, "z": z + 0.25}})
+    assert bumped_fixtures(layout, [bump], moved) == set()
+    turn = HistoryStep.model_validate({**step, "action": "RotateLeft"})
+    assert bumped_fixtures(layout, [turn], here) == set()
+    # Facing away from it (-z), nothing of the layout's fixtures is one step ahead.
+    away = HistoryStep.model_validate({**step, "rotation": 180.0, "action": "MoveAhead"})
+    assert box.object_id not in bumped_fixtures(layout, [away], here)

@@ -45,7 +45,8 @@ async def test_mcts_runs_k_rollouts(counting: tuple[Planner, CountingExecutor]) 
     assert sum(ex.calls) <= 50 and len(ex.calls) == 5  # five waves of ten
     ex.calls.clear()
     small = await planner.plan(plan_request(method="mcts", K=10, H=5))
-    assert small.rollouts == 10 and len(ex.calls) == 1  # the same budget as best-of-10
+    # the same budget as best-of-10, in five waves so that rewards guide the selection
+    assert small.rollouts <= 10 and len(ex.calls) == 5
     assert all(len(c.actions) == 5 for c in resp.candidates)
     assert resp.action == resp.candidates[resp.chosen].actions[0]
 

@@ -80,7 +80,7 @@ async def test_a_frame_draws_each_candidates_simulated_path() -> None:
 
 async def test_mcts_frames_cover_all_five_waves() -> None:
     planner, hub = _watched()
-    resp = await planner.plan(plan_request(method="mcts", H=5))
+    resp = await planner.plan(plan_request(method="mcts", K=50, H=5))
     frame = _frame(hub)
     assert len(frame["candidates"]) == 50
     _check_paths(frame, resp, 5)

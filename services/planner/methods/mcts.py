@@ -4,9 +4,9 @@ C = 1.4, through the same executor.
 The tree is over action prefixes from the current state. Selection follows UCB1; the first
 untried action of a node is expanded; the rest of the horizon is filled by a uniform random
 default policy; the full sequence is simulated and scored with the planner's own score, and
-the score is backed up along the prefix. Rollouts run in waves of 10 so that the executor
-can simulate them in parallel; nodes chosen earlier in a wave carry a virtual loss so that a
-wave spreads out. The answer is the most visited root action.
+the score is backed up along the prefix. Rollouts run in waves (10, or fewer so that there
+are at least 5) so that the executor can simulate them in parallel; nodes chosen earlier in
+a wave carry a virtual loss so that a wave spreads out. The answer is the most visited root action.
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ from services.planner.methods.base import Decision, StepContext
 from services.planner.methods.evaluate import simulate_and_score
 
 WAVE = 10
+MIN_WAVES = 5  # the paper's 50 rollouts: 5 waves of 10; 10 rollouts: 5 waves of 2
 UCB_C = 1.4
 VIRTUAL_LOSS = 1.0
 NAV_ACTIONS = (Action.MOVE_AHEAD, Action.ROTATE_LEFT, Action.ROTATE_RIGHT)
@@ -104,8 +105,11 @@ class MCTS:
         degraded: list[str] = []
         done = 0
         budget = r.k  # rollouts: the same simulator budget as best-of-K at that K
+        # At least MIN_WAVES waves: within a wave the selection sees only virtual losses, so a
+        # budget spent in one wave would pick the "most visited" action by tie-breaking alone.
+        wave = max(1, min(self.wave, budget // MIN_WAVES))
         while done < budget:
-            n = min(self.wave, budget - done)
+            n = min(wave, budget - done)
             picked = [self._select(root, actions, r.h, rng) for _ in range(n)]
             seqs = [s for s, _ in picked]
             props = [

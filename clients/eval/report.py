@@ -80,8 +80,9 @@ def render(
         f"paper has no such row); sim steps/plan is the mean number of simulated actions per "
         f"planning call (the planner's rollouts x H; n/a for results recorded before it was). "
         f"The paper averages 150 test episodes x 3 seeds on AI2-THOR with LLaVA-13B; we run the "
-        f"embedded simulator with the heuristic proposer and the oracle detector, so differences "
-        f"from the paper are findings, not failures."
+        f"embedded simulator with the oracle detector and the heuristic proposer (the rows marked "
+        f"'(looking)': the proposer that reads the camera frames), planning in the perceived map "
+        f"unless a row says otherwise, so differences from the paper are findings, not failures."
     )
     lines.append("")
     head = ["Method", *[LABELS[m] for m in TABLE_METRICS], "ms/step", "sim steps/plan"]
@@ -222,8 +223,8 @@ def _collision_lines(suite: Suite, groups: dict[str, list[dict[str, Any]]]) -> l
         "preferred it (a candidate with a free first step existed and scored lower), method "
         "preferred it (such a candidate scored higher, but the method's rule chose: MCTS "
         "acts on the most visited root action), "
-        "unsimulated (greedy, random: nothing was simulated), unverified (the replay did not "
-        "reproduce the planner's rollout).",
+        "unsimulated (greedy, random: nothing was simulated), unverified (only in old result "
+        "files: a replay did not reproduce the planner's rollout).",
         "",
         "| Method | collisions | " + " | ".join(c.replace("_", " ") for c in CAUSES) + " |",
         "|---|---|" + "---|" * len(CAUSES),

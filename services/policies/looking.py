@@ -278,10 +278,11 @@ class LookingPolicy(HeuristicPolicy):
         if not v.has_depth:
             return lg
         off = v.band_offset_deg
-        ahead = _room(v.clear_m(x, z, heading))
+        clear_ahead = v.clear_m(x, z, heading)
+        ahead = _room(clear_ahead)
         left = _room(v.clear_m(x, z, np.mod(heading - off, 360.0)))
         right = _room(v.clear_m(x, z, np.mod(heading + off, 360.0)))
-        blocked = v.clear_m(x, z, heading) < MOVE_STEP_M
+        blocked = clear_ahead < MOVE_STEP_M
         lg[:, MOVE] += np.where(np.isnan(ahead), 0.0, ROOM_GAIN * ahead)
         lg[:, MOVE] -= BLOCKED * blocked
         lg[:, ROT_L] += np.nan_to_num(OPEN_GAIN * (left - ahead), nan=0.0)

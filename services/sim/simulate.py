@@ -49,9 +49,8 @@ def prewarm(names: Sequence[str] | None = None) -> None:
 
 def known_layout(belief: Belief) -> SceneLayout:
     """The map the belief simulates in: the whole layout, or the walls and known fixtures."""
-    if belief.known_fixtures is None:
-        return load_layout(belief.scene.name)
-    return _known(belief.scene.name, tuple(sorted(set(belief.known_fixtures))))
+    key = _map_key(belief)
+    return load_layout(belief.scene.name) if key is None else _known(belief.scene.name, key)
 
 
 @lru_cache(maxsize=256)

@@ -216,7 +216,6 @@ class _Diagnostics:
         self.geo_trace: list[float] = [shortest]
         self.believed_ever = False
         self.false_belief = False
-        self.mismatches = 0
         self.unseen_fixture_hits = 0
         self.degraded: set[str] = set()
 
@@ -233,16 +232,9 @@ class _Diagnostics:
                 )
                 if nearest > FALSE_BELIEF_M:
                     self.false_belief = True
-        predicted_collision = None  # did the rollout predict that the action taken collides?
-        if 0 <= resp.chosen < len(resp.candidates):
-            outcome = resp.candidates[resp.chosen].outcome
-            if outcome is not None:
-                predicted_collision = outcome.first_collision_step == 0
         agent = step.event.metadata["agent"]
         before, after = _xz(step.before), _xz(agent)
         self.path_len += math.hypot(after[0] - before[0], after[1] - before[1])
-        if step.collided and predicted_collision is False:
-            self.mismatches += 1
         if step.collided and _unseen_fixture(step):
             self.unseen_fixture_hits += 1
         self.failed_moves.append(step.collided)
@@ -320,7 +312,8 @@ def run_episode(
         "horizon_m": float(config.h * 0.25),
         "target_believed": diag.believed_ever,
         "false_belief": diag.false_belief,
-        "sim_mismatches": diag.mismatches,
+        # a collision the chosen rollout had predicted free (clients/eval/collisions.py)
+        "sim_mismatches": audit.counts["not_predicted"],
         "unseen_fixture_collisions": diag.unseen_fixture_hits,
         "degraded": sorted(diag.degraded),
     }

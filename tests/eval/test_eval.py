@@ -239,6 +239,7 @@ def test_a_collision_with_unseen_furniture_is_a_simulation_mismatch() -> None:
     """Perceived belief, a detector that sees nothing: the planner walks into the fixture it
     does not know; the world blocks it, and the runner counts a mismatch with an unseen one."""
     from clients.agent.loop import ClosedLoopAgent
+    from clients.eval.collisions import CollisionAudit
     from clients.eval.runner import InProcessPlanner, _Diagnostics
     from services.sim.scenes import load_scene
     from tests.sim.test_known_map import SCENE, _case
@@ -268,11 +269,15 @@ def test_a_collision_with_unseen_furniture_is_a_simulation_mismatch() -> None:
         )
         agent.memory = [lure]
         diag = _Diagnostics([(target.x, target.z)], lambda p: 0.0, 0.0)
+        audit = CollisionAudit()  # its not_predicted count is the runner's sim_mismatches
         planner = InProcessPlanner()
         while not agent.done:
             request = agent.request()
-            diag(agent.apply(request, planner.plan(request), 0.0))
-        counts[mode] = (agent.run.collisions, diag.mismatches, diag.unseen_fixture_hits)
+            step = agent.apply(request, planner.plan(request), 0.0)
+            diag(step)
+            audit(step)
+        mismatches = audit.counts["not_predicted"]
+        counts[mode] = (agent.run.collisions, mismatches, diag.unseen_fixture_hits)
     hits, mismatches, unseen = counts["perceived"]
     assert hits >= 1 and mismatches == hits and unseen == hits, counts
     assert counts["full"][1] == 0, counts  # the full map predicts what the world does

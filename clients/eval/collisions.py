@@ -1,4 +1,4 @@
-"""Why the agent collided: each real collision of the chosen action, put in one of three causes.
+"""Why the agent collided: each real collision of the chosen action, put in one of five causes.
 
 A collision is a MoveAhead of the chosen candidate that failed in the agent's world. For each
 one the hook (`CollisionAudit`, called on every `Step`) asks what the planner knew:
@@ -15,7 +15,6 @@ one the hook (`CollisionAudit`, called on every `Step`) asks what the planner kn
 - `method_preferred`: as `score_preferred`, but the free candidate scored HIGHER: the method's
   own rule, not the score, chose (MCTS acts on the most visited root action).
 - `unsimulated`: the chosen candidate was never simulated (greedy, random): nothing predicted.
-- `unverified`: kept for old result files (a replay could not reproduce the rollout).
 
 Everything is read from the response: each simulated candidate's summary says at which step
 its rollout first collided and how hard (`first_collision_step`, `first_collision_severity`).
@@ -40,7 +39,6 @@ CAUSES = (
     "score_preferred",
     "method_preferred",
     "unsimulated",
-    "unverified",
 )
 
 

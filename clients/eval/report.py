@@ -223,8 +223,7 @@ def _collision_lines(suite: Suite, groups: dict[str, list[dict[str, Any]]]) -> l
         "preferred it (a candidate with a free first step existed and scored lower), method "
         "preferred it (such a candidate scored higher, but the method's rule chose: MCTS "
         "acts on the most visited root action), "
-        "unsimulated (greedy, random: nothing was simulated), unverified (only in old result "
-        "files: a replay did not reproduce the planner's rollout).",
+        "unsimulated (greedy, random: nothing was simulated).",
         "",
         "| Method | collisions | " + " | ".join(c.replace("_", " ") for c in CAUSES) + " |",
         "|---|---|" + "---|" * len(CAUSES),

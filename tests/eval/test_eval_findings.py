@@ -129,7 +129,7 @@ def test_real_collisions_are_classified_by_their_definitions(avoid_first: bool) 
             assert detail is not None
             assert detail["chosen"]["score"] >= detail["alternative"]["score"]
             assert detail["first_severity"] in (1.0, 0.5, 0.2)
-    assert seen["unverified"] == seen["unsimulated"] == seen["method_preferred"] == 0
+    assert seen["unsimulated"] == seen["method_preferred"] == 0
     assert seen["every_candidate_collided"] > 0
     # The planner's rule: a predicted collision of the first action is chosen only when every
     # candidate's first action collides; with the score alone, it is often preferred.
@@ -147,7 +147,7 @@ def test_one_candidate_facing_collisions_has_no_alternative() -> None:
 def test_mcts_is_classified_and_greedy_is_unsimulated() -> None:
     steps = _collision_steps(MethodConfig("m", "mcts", k=10), episodes=2, seed=42)
     for s in steps:
-        assert classify_collision(s.response)[0] != "unverified"
+        assert classify_collision(s.response)[0] in set(CAUSES) - {"unsimulated"}
     greedy = _collision_steps(MethodConfig("g", "greedy", k=1), episodes=1, seed=42)
     assert greedy and {classify_collision(s.response)[0] for s in greedy} == {"unsimulated"}
 

@@ -31,3 +31,14 @@ def test_the_queue_defaults_are_the_settings_defaults() -> None:
 def test_the_default_weights_are_the_papers() -> None:
     w = Weights()
     assert (w.collision, w.goal, w.likelihood, w.exploration) == (1.5, 1.0, 0.3, 0.1)
+
+
+def test_the_wire_fixture_types_are_the_layouts_fixture_types() -> None:
+    # services/common cannot import the simulator, so the list is written out there; every
+    # fixture of every scene must be sendable back as memory (a BelievedObject of its type).
+    from services.common.categories import FIXTURE_TYPES
+    from services.sim.layouts import ALL_ITHOR_SCENES
+    from services.sim.scenes import load_layout
+
+    used = {b.object_type for name in ALL_ITHOR_SCENES for b in load_layout(name).fixtures}
+    assert used <= set(FIXTURE_TYPES), sorted(used - set(FIXTURE_TYPES))
